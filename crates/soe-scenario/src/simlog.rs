@@ -1,0 +1,130 @@
+//! What the simulator writes and the metrics read: one record per simulated iteration.
+
+use crate::geometry::Pose;
+use crate::map::LaneId;
+use crate::scenario::{AgentType, EgoState, LightStatus, ScenarioType};
+use serde::{Deserialize, Serialize};
+
+/// One pose of a planned trajectory (rear axle) at an absolute time.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TrajectoryPoint {
+    /// Time stamp, microseconds.
+    pub timestamp_us: i64,
+    /// Rear-axle pose.
+    pub pose: Pose,
+}
+
+/// A planned trajectory: rear-axle poses with strictly increasing time stamps.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+pub struct Trajectory {
+    /// The poses, the first at the planning time.
+    pub points: Vec<TrajectoryPoint>,
+}
+
+impl Trajectory {
+    /// Duration covered, seconds.
+    pub fn duration_s(&self) -> f64 {
+        match (self.points.first(), self.points.last()) {
+            (Some(a), Some(b)) => (b.timestamp_us - a.timestamp_us) as f64 * 1e-6,
+            _ => 0.0,
+        }
+    }
+}
+
+/// An object as observed by the ego at one iteration (log replay or reactive agent).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ObservedAgent {
+    /// Track token.
+    pub track_id: u32,
+    /// Object type.
+    pub agent_type: AgentType,
+    /// Box centre pose.
+    pub pose: Pose,
+    /// Box length.
+    pub length: f64,
+    /// Box width.
+    pub width: f64,
+    /// Global velocity x.
+    pub vx: f64,
+    /// Global velocity y.
+    pub vy: f64,
+}
+
+impl ObservedAgent {
+    /// Speed magnitude.
+    pub fn speed(&self) -> f64 {
+        self.vx.hypot(self.vy)
+    }
+}
+
+/// Observation mode of the agents.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum AgentMode {
+    /// Log replay of every tracked object (CLS-NR).
+    NonReactive,
+    /// IDM vehicles plus log-replayed open-loop objects (CLS-R).
+    Reactive,
+}
+
+impl AgentMode {
+    /// Short name used on the command line and in file names.
+    pub fn short(&self) -> &'static str {
+        match self {
+            Self::NonReactive => "nr",
+            Self::Reactive => "r",
+        }
+    }
+}
+
+/// One simulated iteration.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SimStep {
+    /// Iteration index from 0.
+    pub iteration: usize,
+    /// Ego state at this iteration.
+    pub ego: EgoState,
+    /// Agents observed at this iteration.
+    pub agents: Vec<ObservedAgent>,
+    /// Traffic-light statuses at this iteration.
+    pub traffic_lights: Vec<(LaneId, LightStatus)>,
+    /// The trajectory the planner returned at this iteration.
+    pub trajectory: Option<Trajectory>,
+    /// Which expert planned this step (SoE); `None` for single planners.
+    #[serde(default)]
+    pub expert_index: Option<u8>,
+}
+
+/// Why a simulation stopped early.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SimFailure {
+    /// Iteration at which it happened.
+    pub iteration: usize,
+    /// Human-readable reason (planner error, panic message, non-finite output...).
+    pub reason: String,
+}
+
+/// The record of one closed-loop simulation (nuPlan's `SimulationHistory`, N-1 samples).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SimLog {
+    /// Format version, equal to [`crate::FORMAT_VERSION`].
+    pub format_version: u32,
+    /// Scenario id.
+    pub scenario_id: String,
+    /// Scenario type.
+    pub scenario_type: ScenarioType,
+    /// Planner name.
+    pub planner: String,
+    /// Agent mode.
+    pub mode: AgentMode,
+    /// One entry per simulated iteration 0..N-2.
+    pub steps: Vec<SimStep>,
+    /// Set when the planner failed and the scenario ended early.
+    pub failure: Option<SimFailure>,
+}

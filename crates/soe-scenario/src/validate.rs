@@ -1,0 +1,312 @@
+//! Semantic validation: what the type system and the RON parser cannot check.
+//!
+//! Every problem names the element by its path in the document (`map.lanes[12].centerline[3]`)
+//! so that a user can find it in a file of thousands of lines.
+
+use crate::geometry::{Point, cumulative_lengths, signed_area2};
+use crate::map::{LaneId, Map};
+use crate::scenario::{FORMAT_VERSION, LOG_INTERVAL_US, Scenario};
+use std::collections::{HashMap, HashSet};
+use std::fmt;
+
+/// What kind of problem a validation error reports (stable, for tests and tooling).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum InvalidKind {
+    /// `format_version` is not the one this build reads.
+    UnsupportedVersion,
+    /// A NaN or infinite number.
+    NonFinite,
+    /// Time stamps that do not strictly increase.
+    NonMonotonicTime,
+    /// A time step far from the nominal 0.1 s.
+    IrregularTime,
+    /// A polyline or polygon with too few points.
+    EmptyPolyline,
+    /// A polyline of zero length or a polygon of zero area.
+    DegeneratePolyline,
+    /// A reference to an id that does not exist.
+    DanglingId,
+    /// Two elements with one id.
+    DuplicateId,
+    /// A non-positive box size or speed limit.
+    NonPositiveSize,
+    /// A per-step series whose length differs from the time stamps'.
+    LengthMismatch,
+    /// An index or count out of range.
+    OutOfRange,
+}
+
+/// One validation problem.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct ValidationError {
+    /// The kind of problem.
+    pub kind: InvalidKind,
+    /// Element path in the document, e.g. `map.lanes[12].centerline[3]`.
+    pub location: String,
+    /// What is wrong.
+    pub reason: String,
+}
+
+impl fmt::Display for ValidationError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{}: {}", self.location, self.reason)
+    }
+}
+
+/// Largest allowed deviation of one log step from 0.1 s (real 10 Hz logs jitter by a few ms).
+pub const MAX_STEP_JITTER_US: i64 = 20_000;
+
+struct Checker {
+    errors: Vec<ValidationError>,
+}
+
+impl Checker {
+    fn push(&mut self, kind: InvalidKind, location: impl Into<String>, reason: impl Into<String>) {
+        self.errors.push(ValidationError { kind, location: location.into(), reason: reason.into() });
+    }
+
+    fn finite(&mut self, loc: impl Fn() -> String, values: &[(&str, f64)]) {
+        for (name, v) in values {
+            if !v.is_finite() {
+                self.push(InvalidKind::NonFinite, format!("{}.{name}", loc()), format!("{v} is not finite"));
+            }
+        }
+    }
+
+    fn polyline(&mut self, loc: &str, pts: &[Point]) {
+        if pts.len() < 2 {
+            self.push(InvalidKind::EmptyPolyline, loc, format!("needs at least 2 points, has {}", pts.len()));
+            return;
+        }
+        let mut ok = true;
+        for (k, p) in pts.iter().enumerate() {
+            if !p.is_finite() {
+                self.push(InvalidKind::NonFinite, format!("{loc}[{k}]"), format!("point ({}, {}) is not finite", p.x, p.y));
+                ok = false;
+            }
+        }
+        if ok {
+            let len = *cumulative_lengths(pts).last().unwrap_or(&0.0);
+            if len <= 1e-6 {
+                self.push(InvalidKind::DegeneratePolyline, loc, format!("has zero length ({len} m)"));
+            }
+        }
+    }
+
+    fn polygon(&mut self, loc: &str, pts: &[Point]) {
+        if pts.len() < 3 {
+            self.push(InvalidKind::EmptyPolyline, loc, format!("a polygon needs at least 3 points, has {}", pts.len()));
+            return;
+        }
+        let mut ok = true;
+        for (k, p) in pts.iter().enumerate() {
+            if !p.is_finite() {
+                self.push(InvalidKind::NonFinite, format!("{loc}[{k}]"), format!("point ({}, {}) is not finite", p.x, p.y));
+                ok = false;
+            }
+        }
+        if ok && signed_area2(pts).abs() <= 1e-9 {
+            self.push(InvalidKind::DegeneratePolyline, loc, "polygon has zero area");
+        }
+    }
+}
+
+/// Validates a map on its own.
+pub fn validate_map(map: &Map) -> Vec<ValidationError> {
+    let mut c = Checker { errors: Vec::new() };
+    check_map(&mut c, map);
+    c.errors
+}
+
+fn check_map(c: &mut Checker, map: &Map) {
+    let mut lane_ids: HashMap<LaneId, String> = HashMap::new();
+    for (i, l) in map.lanes.iter().enumerate() {
+        if let Some(prev) = lane_ids.insert(l.id, format!("map.lanes[{i}]")) {
+            c.push(InvalidKind::DuplicateId, format!("map.lanes[{i}].id"), format!("lane id {} is also used by {prev}", l.id));
+        }
+    }
+    for (i, l) in map.lane_connectors.iter().enumerate() {
+        if let Some(prev) = lane_ids.insert(l.id, format!("map.lane_connectors[{i}]")) {
+            c.push(InvalidKind::DuplicateId, format!("map.lane_connectors[{i}].id"), format!("lane id {} is also used by {prev}", l.id));
+        }
+    }
+    let mut rb_ids = HashSet::new();
+    for (i, r) in map.roadblocks.iter().enumerate() {
+        if !rb_ids.insert(r.id) {
+            c.push(InvalidKind::DuplicateId, format!("map.roadblocks[{i}].id"), format!("roadblock id {} is used twice", r.id));
+        }
+    }
+    let stop_ids: HashSet<u32> = map.stop_lines.iter().map(|s| s.id).collect();
+    let inter_ids: HashSet<u32> = map.intersections.iter().map(|s| s.id).collect();
+    let lane_ref = |c: &mut Checker, loc: String, id: LaneId| {
+        if !lane_ids.contains_key(&id) {
+            c.push(InvalidKind::DanglingId, loc, format!("lane id {id} does not exist"));
+        }
+    };
+    for (i, l) in map.lanes.iter().enumerate() {
+        let base = format!("map.lanes[{i}]");
+        c.polyline(&format!("{base}.centerline"), &l.centerline);
+        c.polyline(&format!("{base}.left_boundary"), &l.left_boundary);
+        c.polyline(&format!("{base}.right_boundary"), &l.right_boundary);
+        check_speed(c, &base, l.speed_limit);
+        for (k, s) in l.successors.iter().enumerate() {
+            lane_ref(c, format!("{base}.successors[{k}]"), *s);
+        }
+        for (k, s) in l.predecessors.iter().enumerate() {
+            lane_ref(c, format!("{base}.predecessors[{k}]"), *s);
+        }
+        if let Some(n) = l.left_neighbor {
+            lane_ref(c, format!("{base}.left_neighbor"), n);
+        }
+        if let Some(n) = l.right_neighbor {
+            lane_ref(c, format!("{base}.right_neighbor"), n);
+        }
+        if !rb_ids.contains(&l.roadblock) {
+            c.push(InvalidKind::DanglingId, format!("{base}.roadblock"), format!("roadblock id {} does not exist", l.roadblock));
+        }
+    }
+    for (i, l) in map.lane_connectors.iter().enumerate() {
+        let base = format!("map.lane_connectors[{i}]");
+        c.polyline(&format!("{base}.centerline"), &l.centerline);
+        c.polyline(&format!("{base}.left_boundary"), &l.left_boundary);
+        c.polyline(&format!("{base}.right_boundary"), &l.right_boundary);
+        check_speed(c, &base, l.speed_limit);
+        for (k, s) in l.successors.iter().enumerate() {
+            lane_ref(c, format!("{base}.successors[{k}]"), *s);
+        }
+        for (k, s) in l.predecessors.iter().enumerate() {
+            lane_ref(c, format!("{base}.predecessors[{k}]"), *s);
+        }
+        for (k, s) in l.stop_lines.iter().enumerate() {
+            if !stop_ids.contains(s) {
+                c.push(InvalidKind::DanglingId, format!("{base}.stop_lines[{k}]"), format!("stop line id {s} does not exist"));
+            }
+        }
+        if let Some(x) = l.intersection {
+            if !inter_ids.contains(&x) {
+                c.push(InvalidKind::DanglingId, format!("{base}.intersection"), format!("intersection id {x} does not exist"));
+            }
+        }
+        if !rb_ids.contains(&l.roadblock) {
+            c.push(InvalidKind::DanglingId, format!("{base}.roadblock"), format!("roadblock id {} does not exist", l.roadblock));
+        }
+    }
+    for (i, r) in map.roadblocks.iter().enumerate() {
+        for (k, l) in r.lanes.iter().enumerate() {
+            lane_ref(c, format!("map.roadblocks[{i}].lanes[{k}]"), *l);
+        }
+        for (k, s) in r.successors.iter().chain(r.predecessors.iter()).enumerate() {
+            if !rb_ids.contains(s) {
+                c.push(InvalidKind::DanglingId, format!("map.roadblocks[{i}].successors/predecessors[{k}]"), format!("roadblock id {s} does not exist"));
+            }
+        }
+    }
+    for (i, x) in map.crosswalks.iter().enumerate() {
+        c.polygon(&format!("map.crosswalks[{i}].polygon"), &x.polygon);
+    }
+    for (i, x) in map.stop_lines.iter().enumerate() {
+        c.polygon(&format!("map.stop_lines[{i}].polygon"), &x.polygon);
+    }
+    for (i, x) in map.intersections.iter().enumerate() {
+        c.polygon(&format!("map.intersections[{i}].polygon"), &x.polygon);
+    }
+    for (i, x) in map.drivable_area.iter().enumerate() {
+        c.polygon(&format!("map.drivable_area[{i}]"), x);
+    }
+}
+
+fn check_speed(c: &mut Checker, base: &str, v: Option<f64>) {
+    if let Some(v) = v {
+        if !v.is_finite() {
+            c.push(InvalidKind::NonFinite, format!("{base}.speed_limit"), format!("{v} is not finite"));
+        } else if v <= 0.0 {
+            c.push(InvalidKind::NonPositiveSize, format!("{base}.speed_limit"), format!("speed limit {v} m/s must be positive (omit it for none)"));
+        }
+    }
+}
+
+/// Validates a whole scenario; returns every problem found.
+pub fn validate_scenario(s: &Scenario) -> Vec<ValidationError> {
+    let mut c = Checker { errors: Vec::new() };
+    if s.format_version != FORMAT_VERSION {
+        c.push(
+            InvalidKind::UnsupportedVersion,
+            "format_version",
+            format!("version {} is not supported (this build reads {FORMAT_VERSION})", s.format_version),
+        );
+        return c.errors;
+    }
+    check_map(&mut c, &s.map);
+    let n = s.timestamps_us.len();
+    if n < 2 {
+        c.push(InvalidKind::OutOfRange, "timestamps_us", format!("needs at least 2 time stamps, has {n}"));
+    }
+    for k in 1..n {
+        let d = s.timestamps_us[k] - s.timestamps_us[k - 1];
+        if d <= 0 {
+            c.push(InvalidKind::NonMonotonicTime, format!("timestamps_us[{k}]"), format!("{} does not follow {}", s.timestamps_us[k], s.timestamps_us[k - 1]));
+        } else if (d - LOG_INTERVAL_US).abs() > MAX_STEP_JITTER_US {
+            c.push(InvalidKind::IrregularTime, format!("timestamps_us[{k}]"), format!("step of {d} us is not 0.1 s +- {} us", MAX_STEP_JITTER_US));
+        }
+    }
+    if s.t0_index + 1 >= n.max(1) {
+        c.push(InvalidKind::OutOfRange, "t0_index", format!("t0_index {} leaves no iteration to simulate in {n} time stamps", s.t0_index));
+    }
+    if s.ego.len() != n {
+        c.push(InvalidKind::LengthMismatch, "ego", format!("has {} states for {n} time stamps", s.ego.len()));
+    }
+    for (k, e) in s.ego.iter().enumerate() {
+        if !e.is_finite() {
+            c.push(InvalidKind::NonFinite, format!("ego[{k}]"), "has a non-finite field");
+        }
+        if s.timestamps_us.get(k).is_some_and(|t| *t != e.timestamp_us) {
+            c.push(InvalidKind::LengthMismatch, format!("ego[{k}].timestamp_us"), format!("{} differs from timestamps_us[{k}] = {}", e.timestamp_us, s.timestamps_us[k]));
+        }
+    }
+    let mut agent_ids = HashSet::new();
+    for (i, a) in s.agents.iter().enumerate() {
+        let base = format!("agents[{i}]");
+        if !agent_ids.insert(a.id) {
+            c.push(InvalidKind::DuplicateId, format!("{base}.id"), format!("track id {} is used twice", a.id));
+        }
+        c.finite(|| base.clone(), &[("length", a.length), ("width", a.width), ("height", a.height)]);
+        if a.length <= 0.0 || a.width <= 0.0 || a.height <= 0.0 {
+            c.push(InvalidKind::NonPositiveSize, format!("{base}"), format!("box {} x {} x {} m must be positive", a.length, a.width, a.height));
+        }
+        if a.states.len() != n {
+            c.push(InvalidKind::LengthMismatch, format!("{base}.states"), format!("has {} entries for {n} time stamps", a.states.len()));
+        }
+        for (k, st) in a.states.iter().enumerate() {
+            if let Some(st) = st {
+                if !st.is_finite() {
+                    c.push(InvalidKind::NonFinite, format!("{base}.states[{k}]"), "has a non-finite field");
+                }
+            }
+        }
+    }
+    let connectors: HashSet<LaneId> = s.map.lane_connectors.iter().map(|l| l.id).collect();
+    for (i, t) in s.traffic_lights.iter().enumerate() {
+        if !connectors.contains(&t.lane_connector) {
+            c.push(InvalidKind::DanglingId, format!("traffic_lights[{i}].lane_connector"), format!("lane connector id {} does not exist", t.lane_connector));
+        }
+        if t.states.len() != n {
+            c.push(InvalidKind::LengthMismatch, format!("traffic_lights[{i}].states"), format!("has {} entries for {n} time stamps", t.states.len()));
+        }
+    }
+    let rbs: HashSet<u32> = s.map.roadblocks.iter().map(|r| r.id).collect();
+    let lanes: HashSet<LaneId> = s.map.lanes.iter().map(|l| l.id).chain(connectors.iter().copied()).collect();
+    for (k, r) in s.route.roadblocks.iter().enumerate() {
+        if !rbs.contains(r) {
+            c.push(InvalidKind::DanglingId, format!("route.roadblocks[{k}]"), format!("roadblock id {r} does not exist"));
+        }
+    }
+    for (k, l) in s.route.lanes.iter().enumerate() {
+        if !lanes.contains(l) {
+            c.push(InvalidKind::DanglingId, format!("route.lanes[{k}]"), format!("lane id {l} does not exist"));
+        }
+    }
+    if let Some(g) = s.mission_goal {
+        c.finite(|| "mission_goal".to_string(), &[("x", g.x), ("y", g.y), ("heading", g.heading)]);
+    }
+    c.errors
+}
