@@ -5,7 +5,9 @@
 //! builds the rich ones.
 
 use crate::geometry::{Point, Pose, cumulative_lengths, interpolate_polyline};
-use crate::map::{Intersection, IntersectionType, Lane, LaneConnector, Map, Roadblock, StopLine, StopLineType, TurnType};
+use crate::map::{
+    Intersection, IntersectionType, Lane, LaneConnector, Map, Roadblock, StopLine, StopLineType, TurnType,
+};
 use crate::scenario::{
     AgentState, AgentTrack, AgentType, EgoState, FORMAT_VERSION, LOG_INTERVAL_US, LightStatus, Route,
     Scenario, ScenarioType, TrafficLightSeries,
@@ -209,4 +211,92 @@ pub fn straight_road_scenario() -> Scenario {
     let mut s = scenario_on("straight_road", map, &lane1, 10.0, 8.0, agents, LightStatus::Unknown);
     s.route.lanes = vec![1];
     s
+}
+
+/// A scenario on a left-curving single-lane road of radius `radius`, the expert at `speed`
+/// behind a lead at the same speed `gap` metres ahead.
+pub fn curved_road_scenario(radius: f64, speed: f64, gap: f64) -> Scenario {
+    let reference = reference_line(400.0, Some(radius), 2.0);
+    let map = road_map("curved_1_lane", &reference, 1, 3.5, Some(15.0));
+    let lane = map.lanes[0].centerline.clone();
+    let agents = vec![vehicle_along(1, &lane, 10.0 + gap, speed, SCENARIO_ITERATIONS, 4.8, 2.0)];
+    let mut s = scenario_on(&format!("curved_r{radius:.0}"), map, &lane, 10.0, speed, agents, LightStatus::Unknown);
+    s.scenario_type = ScenarioType::HighLateralAcceleration;
+    s
+}
+
+/// A signalised road whose light is red for `red_s` seconds after t0 and green afterwards;
+/// the expert approaches, stops at the line and drives on.
+pub fn red_light_scenario(red_s: f64) -> Scenario {
+    let stop_x = 60.0;
+    let map = signalised_road(400.0, stop_x, Some(12.0));
+    let path: Vec<Point> = reference_line(400.0, None, 2.0);
+    let n = HISTORY_STEPS + SCENARIO_ITERATIONS;
+    // Expert: constant deceleration to stop 1 m before the line (front bumper), wait, go.
+    let front = 4.049;
+    let (v0, x0) = (8.0, 10.0);
+    let stop_at = stop_x - 1.0 - front;
+    let decel = v0 * v0 / (2.0 * (stop_at - x0 - v0 * HISTORY_STEPS as f64 * 0.1).max(1.0));
+    let mut ego = Vec::with_capacity(n);
+    let (mut x, mut v) = (x0, v0);
+    let green_at = HISTORY_STEPS + (red_s * 10.0).round() as usize;
+    for k in 0..n {
+        let a = if k < HISTORY_STEPS {
+            0.0
+        } else if k < green_at {
+            if v > 0.0 { -decel } else { 0.0 }
+        } else {
+            1.0_f64.min(12.0 - v)
+        };
+        let _ = &path;
+        ego.push(EgoState { timestamp_us: k as i64 * LOG_INTERVAL_US, pose: Pose::new(x, 0.0, 0.0), vx: v, ax: a, ..EgoState::default() });
+        x += v * 0.1;
+        v = (v + a * 0.1).max(0.0);
+        if k >= HISTORY_STEPS && k < green_at && v == 0.0 {
+            x = x.min(stop_at);
+        }
+    }
+    let states = (0..n).map(|k| if k < green_at { LightStatus::Red } else { LightStatus::Green }).collect();
+    Scenario {
+        format_version: FORMAT_VERSION,
+        id: format!("red_light_{red_s:.0}s"),
+        scenario_type: ScenarioType::StartingStraightTrafficLightIntersectionTraversal,
+        route: Route { roadblocks: vec![100, 101, 102], lanes: vec![1, 2, 3] },
+        map,
+        timestamps_us: timestamps(SCENARIO_ITERATIONS),
+        t0_index: HISTORY_STEPS,
+        mission_goal: ego.last().map(|e| e.pose),
+        ego,
+        agents: vec![],
+        traffic_lights: vec![TrafficLightSeries { lane_connector: 2, states }],
+    }
+}
+
+/// A two-lane road with a stopped vehicle in the ego lane; the expert changes to lane 2.
+pub fn stopped_vehicle_scenario() -> Scenario {
+    let reference = reference_line(400.0, None, 2.0);
+    let map = road_map("straight_2_lane", &reference, 2, 3.5, Some(15.0));
+    let lane1 = map.lanes[0].centerline.clone();
+    let lane2 = map.lanes[1].centerline.clone();
+    let agents = vec![
+        vehicle_along(1, &lane1, 70.0, 0.0, SCENARIO_ITERATIONS, 4.8, 2.0),
+        vehicle_along(2, &lane2, 150.0, 9.0, SCENARIO_ITERATIONS, 4.8, 2.0),
+    ];
+    // Expert path: lane 1, a smooth 3.5 m shift to lane 2 between x = 30 and 60, then lane 2.
+    let path: Vec<Point> = (0..=200)
+        .map(|k| {
+            let x = k as f64 * 2.0;
+            let u = ((x - 30.0) / 30.0).clamp(0.0, 1.0);
+            DVec2::new(x, 3.5 * (3.0 * u * u - 2.0 * u * u * u))
+        })
+        .collect();
+    let mut s = scenario_on("stopped_vehicle", map, &path, 5.0, 9.0, agents, LightStatus::Unknown);
+    s.scenario_type = ScenarioType::ChangingLane;
+    s
+}
+
+/// The small embedded scenario set the `default` pipeline profile runs until the synthetic
+/// world exists: following, curve, red light, lane change around a stopped car.
+pub fn example_set() -> Vec<Scenario> {
+    vec![straight_road_scenario(), curved_road_scenario(80.0, 9.0, 25.0), red_light_scenario(6.0), stopped_vehicle_scenario()]
 }

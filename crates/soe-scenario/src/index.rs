@@ -308,9 +308,12 @@ impl MapIndex {
         v
     }
 
-    /// Distance to the nearest object of `layer` (0 inside), searching up to `max_radius`.
+    /// Distance to the nearest object of `layer` (0 inside), searching up to `max_radius`:
+    /// `None` when no object is within `max_radius`.
     pub fn distance_to_layer(&self, layer: Layer, p: Point, max_radius: f64) -> Option<f64> {
         let env = AABB::from_corners([p.x - max_radius, p.y - max_radius], [p.x + max_radius, p.y + max_radius]);
+        // Objects whose box meets the search square but that lie beyond `max_radius` are
+        // dropped: a nearer object outside the square could otherwise be missed.
         self.tree(layer)
             .locate_in_envelope_intersecting(&env)
             .map(|e| distance_to_polygon(self.polygon(layer, e.data), p))

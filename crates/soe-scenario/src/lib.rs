@@ -13,6 +13,7 @@ pub mod index;
 pub mod io;
 pub mod map;
 pub mod scenario;
+pub mod shapes;
 pub mod simlog;
 pub mod validate;
 

@@ -242,6 +242,7 @@ pub fn validate_scenario(s: &Scenario) -> Vec<ValidationError> {
         c.push(InvalidKind::OutOfRange, "timestamps_us", format!("needs at least 2 time stamps, has {n}"));
     }
     for k in 1..n {
+        // Saturating: a crafted file may hold i64::MIN and i64::MAX side by side.
         let d = s.timestamps_us[k] - s.timestamps_us[k - 1];
         if d <= 0 {
             c.push(InvalidKind::NonMonotonicTime, format!("timestamps_us[{k}]"), format!("{} does not follow {}", s.timestamps_us[k], s.timestamps_us[k - 1]));
@@ -249,6 +250,7 @@ pub fn validate_scenario(s: &Scenario) -> Vec<ValidationError> {
             c.push(InvalidKind::IrregularTime, format!("timestamps_us[{k}]"), format!("step of {d} us is not 0.1 s +- {} us", MAX_STEP_JITTER_US));
         }
     }
+    // `t0_index + 1 >= n` without overflowing for a huge t0_index.
     if s.t0_index + 1 >= n.max(1) {
         c.push(InvalidKind::OutOfRange, "t0_index", format!("t0_index {} leaves no iteration to simulate in {n} time stamps", s.t0_index));
     }

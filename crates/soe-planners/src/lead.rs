@@ -1,0 +1,71 @@
+//! Obstacles ahead along a path: agents whose box meets the ego corridor, and stop lines of
+//! red-light connectors on the path, reduced to (gap, speed along the path).
+
+use crate::route_path::RoutePath;
+use soe_scenario::geometry::box_corners;
+use soe_scenario::{LaneId, LightStatus, MapIndex, ObservedAgent};
+
+/// The nearest obstacle ahead: gap from the ego's front bumper to its rear, and its speed
+/// along the path.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Lead {
+    /// Free distance, m.
+    pub gap: f64,
+    /// Speed along the path, m/s (0 for stop lines and static objects).
+    pub speed: f64,
+}
+
+/// Looks ahead `horizon` metres from the ego at arc length `s_ego` (rear axle) with front
+/// overhang `front` and half width `half_width`.
+#[allow(clippy::too_many_arguments)]
+pub fn find_lead(
+    path: &RoutePath,
+    map: &MapIndex,
+    agents: &[ObservedAgent],
+    lights: &[(LaneId, LightStatus)],
+    s_ego: f64,
+    front: f64,
+    half_width: f64,
+    horizon: f64,
+) -> Option<Lead> {
+    let s_front = s_ego + front;
+    let mut best: Option<Lead> = None;
+    let mut offer = |gap: f64, speed: f64| {
+        if best.is_none_or(|b| gap < b.gap) {
+            best = Some(Lead { gap, speed });
+        }
+    };
+    for a in agents {
+        let pr = path.project(a.pose.point());
+        if pr.s <= s_ego || pr.s > s_front + horizon {
+            continue;
+        }
+        // Lateral clearance from the corners, so long or turning boxes count when they reach in.
+        let corners = box_corners(a.pose, a.length, a.width);
+        let mut min_lat = f64::INFINITY;
+        let mut min_s = f64::INFINITY;
+        for c in corners {
+            let q = path.project(c);
+            min_lat = min_lat.min(q.distance);
+            min_s = min_s.min(q.s);
+        }
+        let inside_center = pr.distance < a.width / 2.0 + half_width;
+        if min_lat > half_width && !inside_center {
+            continue;
+        }
+        let dir = path.pose_at(pr.s).direction();
+        let speed = (a.vx * dir.x + a.vy * dir.y).max(0.0);
+        offer((min_s - s_front).max(0.0), speed);
+    }
+    for (s0, seg) in &path.lanes {
+        let sg = &map.segments[*seg];
+        if !sg.is_connector || !sg.has_traffic_light {
+            continue;
+        }
+        let red = lights.iter().any(|(id, st)| *id == sg.id && *st == LightStatus::Red);
+        if red && *s0 >= s_front - 0.5 && *s0 <= s_front + horizon {
+            offer((*s0 - s_front).max(0.0), 0.0);
+        }
+    }
+    best
+}

@@ -1,0 +1,147 @@
+//! The route centreline a rule-based planner drives along (PDM's `PDMPath`): the on-route
+//! lanes from the ego's starting lane, found by a breadth-first search over lane successors
+//! restricted to the route's roadblocks in order, then extended past the route's end.
+
+use soe_scenario::geometry::{Point, Pose, Projection, cumulative_lengths, interpolate_polyline, project_on_polyline};
+use soe_scenario::{Layer, MapIndex, RoadblockId, SegIdx, angle_diff};
+use std::collections::{HashMap, VecDeque};
+
+/// Length the path is extended to past the route, m.
+const MIN_PATH_LENGTH: f64 = 300.0;
+
+/// An arc-length parameterised centreline with the lane under each stretch.
+#[derive(Debug, Clone)]
+pub struct RoutePath {
+    /// Vertices.
+    pub pts: Vec<Point>,
+    /// Cumulative arc length at each vertex.
+    pub cum: Vec<f64>,
+    /// `(start arc length, segment)` of each lane along the path, ascending.
+    pub lanes: Vec<(f64, SegIdx)>,
+}
+
+impl RoutePath {
+    /// Builds the path from lane segments in driving order.
+    pub fn from_segments(map: &MapIndex, segs: &[SegIdx]) -> Option<Self> {
+        let mut pts: Vec<Point> = Vec::new();
+        let mut lanes = Vec::new();
+        for &s in segs {
+            let start = if pts.is_empty() { 0.0 } else { *cumulative_lengths(&pts).last().unwrap_or(&0.0) };
+            lanes.push((start, s));
+            for p in &map.segments[s].centerline {
+                if pts.last().is_none_or(|q| q.distance(*p) > 1e-6) {
+                    pts.push(*p);
+                }
+            }
+        }
+        if pts.len() < 2 {
+            return None;
+        }
+        let cum = cumulative_lengths(&pts);
+        Some(Self { pts, cum, lanes })
+    }
+
+    /// The route path for an ego at `ego` (rear axle) on the given route.
+    pub fn for_route(map: &MapIndex, route: &[RoadblockId], ego: Pose) -> Option<Self> {
+        let order: HashMap<RoadblockId, usize> = route.iter().enumerate().map(|(i, r)| (*r, i)).collect();
+        let start = starting_segment(map, &order, ego)?;
+        let mut segs = search_route(map, &order, start);
+        // Extend past the route with the straightest successors.
+        let mut total: f64 = segs.iter().map(|&s| map.segments[s].length()).sum();
+        while total < MIN_PATH_LENGTH && segs.len() < 200 {
+            let Some(&last) = segs.last() else { break };
+            let next = map.segments[last]
+                .successors
+                .iter()
+                .copied()
+                .filter(|s| !segs.contains(s))
+                .min_by(|a, b| map.segments[*a].curvature_at(0.0).abs().total_cmp(&map.segments[*b].curvature_at(0.0).abs()));
+            let Some(n) = next else { break };
+            total += map.segments[n].length();
+            segs.push(n);
+        }
+        Self::from_segments(map, &segs)
+    }
+
+    /// Total length, m.
+    pub fn length(&self) -> f64 {
+        self.cum.last().copied().unwrap_or(0.0)
+    }
+    /// Projection of a point.
+    pub fn project(&self, p: Point) -> Projection {
+        project_on_polyline(&self.pts, &self.cum, p)
+    }
+    /// Pose at arc length `s` (clamped).
+    pub fn pose_at(&self, s: f64) -> Pose {
+        interpolate_polyline(&self.pts, &self.cum, s)
+    }
+    /// The lane under arc length `s`.
+    pub fn segment_at(&self, s: f64) -> SegIdx {
+        let i = self.lanes.partition_point(|(s0, _)| *s0 <= s).max(1) - 1;
+        self.lanes[i].1
+    }
+    /// Start arc length of each lane.
+    pub fn lane_start(&self, seg: SegIdx) -> Option<f64> {
+        self.lanes.iter().find(|(_, s)| *s == seg).map(|(s0, _)| *s0)
+    }
+    /// A copy shifted laterally by `d` metres (left positive).
+    pub fn offset(&self, d: f64) -> Self {
+        let n = self.pts.len();
+        let pts: Vec<Point> = (0..n)
+            .map(|i| {
+                let dir = if i + 1 < n { self.pts[i + 1] - self.pts[i] } else { self.pts[i] - self.pts[i - 1] };
+                self.pts[i] + dir.normalize_or_zero().perp() * d
+            })
+            .collect();
+        let cum = cumulative_lengths(&pts);
+        let scale = if self.length() > 0.0 { cum.last().copied().unwrap_or(0.0) / self.length() } else { 1.0 };
+        Self { pts, cum, lanes: self.lanes.iter().map(|(s, l)| (s * scale, *l)).collect() }
+    }
+}
+
+/// The on-route lane containing the rear axle with the smallest heading error; else any lane
+/// containing it; else the nearest on-route lane; else the nearest lane.
+fn starting_segment(map: &MapIndex, order: &HashMap<RoadblockId, usize>, ego: Pose) -> Option<SegIdx> {
+    let p = ego.point();
+    let heading_err = |s: SegIdx| angle_diff(map.segments[s].nearest_pose(p).heading, ego.heading).abs();
+    let mut containing = map.containing(Layer::Lane, p);
+    containing.extend(map.containing(Layer::LaneConnector, p));
+    let best = |cands: &mut dyn Iterator<Item = SegIdx>| cands.min_by(|a, b| heading_err(*a).total_cmp(&heading_err(*b)));
+    let on_route = |s: &SegIdx| order.contains_key(&map.segments[*s].roadblock);
+    best(&mut containing.iter().copied().filter(on_route))
+        .or_else(|| best(&mut containing.iter().copied().filter(|s| heading_err(*s) < 1.0)))
+        .or_else(|| {
+            let near = map.nearest_segments(p, 16);
+            near.iter().map(|(s, _)| *s).find(|s| on_route(s) && heading_err(*s) < 1.5).or(near.first().map(|(s, _)| *s))
+        })
+}
+
+/// Breadth-first search over successors that stay on the route without going back in it;
+/// returns the chain reaching the furthest route roadblock (fewest lanes on ties).
+fn search_route(map: &MapIndex, order: &HashMap<RoadblockId, usize>, start: SegIdx) -> Vec<SegIdx> {
+    let rank = |s: SegIdx| order.get(&map.segments[s].roadblock).copied();
+    let mut parent: HashMap<SegIdx, Option<SegIdx>> = HashMap::from([(start, None)]);
+    let mut queue = VecDeque::from([start]);
+    let mut best = (rank(start).unwrap_or(0), start);
+    while let Some(s) = queue.pop_front() {
+        let r = rank(s).unwrap_or(0);
+        if r > best.0 {
+            best = (r, s);
+        }
+        for &n in &map.segments[s].successors {
+            if parent.contains_key(&n) {
+                continue;
+            }
+            if rank(n).is_some_and(|rn| rn >= r) {
+                parent.insert(n, Some(s));
+                queue.push_back(n);
+            }
+        }
+    }
+    let mut chain = vec![best.1];
+    while let Some(Some(p)) = parent.get(chain.last().unwrap_or(&start)) {
+        chain.push(*p);
+    }
+    chain.reverse();
+    chain
+}

@@ -1,0 +1,294 @@
+//! The lockstep batch runner: many scenarios advance together, the planner is called once per
+//! iteration for the whole batch, and the per-scenario work (controller, agents) runs on rayon.
+//!
+//! Each scenario's result depends only on its own inputs and on the planner's answer for it,
+//! so results do not depend on the thread count or on the batch composition (for planners
+//! whose per-slot output does not depend on other slots, which the trait requires).
+
+use crate::agents::{AgentSim, log_observation};
+use crate::controller::TwoStageController;
+use crate::history::HistoryBuffer;
+use crate::perfect_tracking::perfect_tracking_step;
+use crate::planner::{Planner, PlannerError, PlannerInitialization, PlannerInput};
+use crate::trajectory::validate_trajectory;
+use crate::vehicle::VehicleParameters;
+use rayon::prelude::*;
+use soe_scenario::{
+    AgentMode, EgoState, FORMAT_VERSION, MapIndex, ObservedAgent, Scenario, SimFailure, SimLog, SimStep,
+    Trajectory,
+};
+use std::panic::{AssertUnwindSafe, catch_unwind};
+
+/// Simulation settings.
+#[derive(Debug, Clone)]
+pub struct SimConfig {
+    /// Agent mode (CLS-NR or CLS-R).
+    pub mode: AgentMode,
+    /// Shortest accepted planned horizon, s (nuPlan's competition rule: 8 s).
+    pub min_horizon_s: f64,
+    /// Ego vehicle.
+    pub vehicle: VehicleParameters,
+    /// The controller that executes the plan.
+    pub controller: EgoController,
+}
+
+/// How the ego executes a plan.
+#[derive(Debug, Clone)]
+pub enum EgoController {
+    /// LQR tracker + kinematic bicycle (nuPlan's closed-loop default).
+    TwoStage(TwoStageController),
+    /// Jump to the planned pose (nuPlan's `PerfectTrackingController`).
+    PerfectTracking,
+}
+
+impl EgoController {
+    /// The next ego state at `next_us`.
+    pub fn step(&self, state: &EgoState, traj: &Trajectory, next_us: i64) -> Result<EgoState, String> {
+        match self {
+            Self::TwoStage(c) => c.step(state, traj, next_us).map_err(|e| e.to_string()),
+            Self::PerfectTracking => perfect_tracking_step(state, traj, next_us).map_err(|e| e.to_string()),
+        }
+    }
+}
+
+impl SimConfig {
+    /// nuPlan's closed-loop settings for `mode`.
+    pub fn nuplan(mode: AgentMode) -> Self {
+        Self { mode, min_horizon_s: 8.0, vehicle: VehicleParameters::pacifica(), controller: EgoController::TwoStage(TwoStageController::nuplan()) }
+    }
+}
+
+/// A scenario with its map index, ready to simulate.
+#[derive(Debug, Clone, Copy)]
+pub struct Episode<'a> {
+    /// The scenario.
+    pub scenario: &'a Scenario,
+    /// Its map index.
+    pub map: &'a MapIndex,
+}
+
+struct Run<'a> {
+    ep: Episode<'a>,
+    iterations: usize,
+    ego: EgoState,
+    agents: AgentSim,
+    observation: Vec<ObservedAgent>,
+    history: HistoryBuffer,
+    steps: Vec<SimStep>,
+    failure: Option<SimFailure>,
+    done: bool,
+}
+
+/// The log ego at a log index as nuPlan's DB hands it over: steering, yaw rate and yaw
+/// acceleration zeroed (`get_ego_state_for_lidarpc_token_from_db`).
+pub fn log_ego_state(scenario: &Scenario, log_index: usize) -> Option<EgoState> {
+    scenario.ego.get(log_index).map(|e| EgoState {
+        steering_angle: 0.0,
+        steering_rate: 0.0,
+        angular_velocity: 0.0,
+        angular_acceleration: 0.0,
+        ..*e
+    })
+}
+
+impl<'a> Run<'a> {
+    fn new(ep: Episode<'a>, cfg: &SimConfig) -> Self {
+        let s = ep.scenario;
+        let k0 = s.t0_index;
+        let mut history = HistoryBuffer::new();
+        for k in k0.saturating_sub(crate::history::HISTORY_BUFFER_SIZE - 1)..k0 {
+            if let Some(e) = log_ego_state(s, k) {
+                history.push(e, log_observation(s, k));
+            }
+        }
+        let agents = AgentSim::new(cfg.mode, s, ep.map, &cfg.vehicle);
+        let observation = agents.observe(s);
+        let mut run = Self {
+            ep,
+            iterations: s.num_iterations(),
+            ego: EgoState::default(),
+            agents,
+            observation: observation.clone(),
+            history,
+            steps: Vec::with_capacity(s.num_iterations()),
+            failure: None,
+            done: false,
+        };
+        match log_ego_state(s, k0) {
+            Some(e) => {
+                run.ego = e;
+                run.history.push(e, observation);
+            }
+            None => run.fail(0, "scenario has no ego state at t0".into()),
+        }
+        if run.iterations < 2 {
+            run.fail(0, format!("scenario has {} iterations; at least 2 are needed", run.iterations));
+        }
+        run
+    }
+
+    fn fail(&mut self, iteration: usize, reason: String) {
+        tracing::warn!(scenario = %self.ep.scenario.id, iteration, %reason, "scenario failed");
+        self.failure = Some(SimFailure { iteration, reason });
+        self.done = true;
+    }
+
+    fn active_at(&self, it: usize) -> bool {
+        !self.done && it + 1 < self.iterations
+    }
+
+    fn advance(&mut self, it: usize, result: Result<Trajectory, PlannerError>, expert: Option<u8>, cfg: &SimConfig) {
+        let s = self.ep.scenario;
+        let k = s.log_index(it);
+        let traj = match result {
+            Ok(t) => t,
+            Err(e) => return self.fail(it, format!("planner error: {e}")),
+        };
+        if let Err(e) = validate_trajectory(&traj, self.ego.timestamp_us, cfg.min_horizon_s) {
+            return self.fail(it, format!("invalid trajectory: {e}"));
+        }
+        let next_exists = it + 2 < self.iterations;
+        let next_ego = if next_exists {
+            match cfg.controller.step(&self.ego, &traj, s.timestamps_us[k + 1]) {
+                Ok(e) if e.is_finite() => Some(e),
+                Ok(_) => return self.fail(it, "controller produced a non-finite ego state".into()),
+                Err(e) => return self.fail(it, format!("controller: {e}")),
+            }
+        } else {
+            None
+        };
+        self.steps.push(SimStep {
+            iteration: it,
+            ego: self.ego,
+            agents: std::mem::take(&mut self.observation),
+            traffic_lights: s.lights_at(k),
+            trajectory: Some(traj),
+            expert_index: expert,
+        });
+        match next_ego {
+            Some(e) => {
+                self.agents.step(s, self.ep.map, it, &self.ego);
+                self.ego = e;
+                self.observation = self.agents.observe(s);
+                self.history.push(e, self.observation.clone());
+            }
+            None => self.done = true,
+        }
+    }
+
+    fn into_log(self, planner: &str, mode: AgentMode) -> SimLog {
+        SimLog {
+            format_version: FORMAT_VERSION,
+            scenario_id: self.ep.scenario.id.clone(),
+            scenario_type: self.ep.scenario.scenario_type,
+            planner: planner.to_string(),
+            mode,
+            steps: self.steps,
+            failure: self.failure,
+        }
+    }
+}
+
+fn panic_message(p: &(dyn std::any::Any + Send)) -> String {
+    if let Some(s) = p.downcast_ref::<&str>() {
+        (*s).to_string()
+    } else if let Some(s) = p.downcast_ref::<String>() {
+        s.clone()
+    } else {
+        "unknown panic payload".to_string()
+    }
+}
+
+/// Calls the planner for a batch; a panic is retried input by input so that only the
+/// scenarios whose planning panics fail.
+fn call_planner(planner: &mut dyn Planner, inputs: &[PlannerInput<'_>]) -> Vec<Result<Trajectory, PlannerError>> {
+    match catch_unwind(AssertUnwindSafe(|| planner.plan(inputs))) {
+        Ok(v) if v.len() == inputs.len() => v,
+        Ok(v) => {
+            let msg = format!("planner returned {} results for {} inputs", v.len(), inputs.len());
+            inputs.iter().map(|_| Err(PlannerError::new(msg.clone()))).collect()
+        }
+        Err(p) if inputs.len() == 1 => vec![Err(PlannerError::new(format!("planner panicked: {}", panic_message(&*p))))],
+        Err(_) => inputs
+            .iter()
+            .map(|inp| match catch_unwind(AssertUnwindSafe(|| planner.plan(std::slice::from_ref(inp)))) {
+                Ok(mut v) if v.len() == 1 => v.remove(0),
+                Ok(_) => Err(PlannerError::new("planner returned a wrong number of results")),
+                Err(p) => Err(PlannerError::new(format!("planner panicked: {}", panic_message(&*p)))),
+            })
+            .collect(),
+    }
+}
+
+/// Simulates every episode closed loop with one planner, in lockstep. Returns one SimLog per
+/// episode, in order. Never fails as a whole: a failing scenario carries its `failure`.
+pub fn simulate_batch(episodes: &[Episode<'_>], planner: &mut dyn Planner, cfg: &SimConfig) -> Vec<SimLog> {
+    let mut runs: Vec<Run<'_>> = episodes.par_iter().map(|ep| Run::new(*ep, cfg)).collect();
+    let inits: Vec<PlannerInitialization<'_>> = runs
+        .iter()
+        .enumerate()
+        .map(|(slot, r)| PlannerInitialization {
+            slot,
+            scenario: r.ep.scenario,
+            map: r.ep.map,
+            route_roadblocks: &r.ep.scenario.route.roadblocks,
+            mission_goal: r.ep.scenario.mission_goal,
+        })
+        .collect();
+    let init_results = match catch_unwind(AssertUnwindSafe(|| planner.initialize(&inits))) {
+        Ok(v) if v.len() == inits.len() => v,
+        Ok(_) => inits.iter().map(|_| Err(PlannerError::new("initialize returned a wrong number of results"))).collect(),
+        Err(p) => inits.iter().map(|_| Err(PlannerError::new(format!("initialize panicked: {}", panic_message(&*p))))).collect(),
+    };
+    drop(inits);
+    for (run, res) in runs.iter_mut().zip(init_results) {
+        if let Err(e) = res {
+            run.fail(0, format!("planner initialisation: {e}"));
+        }
+    }
+    let mut it = 0;
+    loop {
+        let active: Vec<usize> = (0..runs.len()).filter(|&i| runs[i].active_at(it)).collect();
+        if active.is_empty() {
+            break;
+        }
+        let mut results: Vec<Option<Result<Trajectory, PlannerError>>> = (0..runs.len()).map(|_| None).collect();
+        {
+            let lights: Vec<_> = active.iter().map(|&i| runs[i].ep.scenario.lights_at(runs[i].ep.scenario.log_index(it))).collect();
+            let inputs: Vec<PlannerInput<'_>> = active
+                .iter()
+                .zip(&lights)
+                .map(|(&slot, l)| {
+                    let r = &runs[slot];
+                    PlannerInput {
+                        slot,
+                        iteration: it,
+                        timestamp_us: r.ego.timestamp_us,
+                        history: &r.history,
+                        traffic_lights: l,
+                        scenario: r.ep.scenario,
+                        map: r.ep.map,
+                    }
+                })
+                .collect();
+            for (slot, res) in active.iter().zip(call_planner(planner, &inputs)) {
+                results[*slot] = Some(res);
+            }
+        }
+        let expert = planner.expert_index(it);
+        runs.par_iter_mut().zip(results.par_iter_mut()).for_each(|(run, res)| {
+            if let Some(r) = res.take() {
+                run.advance(it, r, expert, cfg);
+            }
+        });
+        it += 1;
+    }
+    let name = planner.name();
+    runs.into_iter().map(|r| r.into_log(&name, cfg.mode)).collect()
+}
+
+/// Simulates one scenario (builds its map index).
+pub fn simulate(scenario: &Scenario, planner: &mut dyn Planner, cfg: &SimConfig) -> SimLog {
+    let map = MapIndex::new(&scenario.map);
+    simulate_batch(&[Episode { scenario, map: &map }], planner, cfg).remove(0)
+}
