@@ -300,3 +300,23 @@ pub fn stopped_vehicle_scenario() -> Scenario {
 pub fn example_set() -> Vec<Scenario> {
     vec![straight_road_scenario(), curved_road_scenario(80.0, 9.0, 25.0), red_light_scenario(6.0), stopped_vehicle_scenario()]
 }
+
+/// A busy three-lane road (600 m, limit 15 m/s) with `n_agents` vehicles spread over the lanes
+/// at 6-12 m/s and the expert in the middle lane at 10 m/s: the benchmark scene.
+pub fn busy_road_scenario(n_agents: usize) -> Scenario {
+    let reference = reference_line(900.0, None, 2.0);
+    let map = road_map("straight_3_lane", &reference, 3, 3.5, Some(15.0));
+    let lanes: Vec<Vec<Point>> = map.lanes.iter().map(|l| l.centerline.clone()).collect();
+    let agents = (0..n_agents)
+        .map(|i| {
+            let lane = i % 3;
+            let s0 = 20.0 + 14.0 * (i / 3) as f64 + 4.0 * lane as f64;
+            let speed = 6.0 + (i % 7) as f64;
+            let s0 = if lane == 1 && (s0 - 10.0).abs() < 12.0 { s0 + 16.0 } else { s0 };
+            vehicle_along(i as u32 + 1, &lanes[lane], s0, speed, SCENARIO_ITERATIONS, 4.6, 1.9)
+        })
+        .collect();
+    let mut s = scenario_on("busy_road", map, &lanes[1].clone(), 0.0, 10.0, agents, LightStatus::Unknown);
+    s.scenario_type = ScenarioType::NearMultipleVehicles;
+    s
+}

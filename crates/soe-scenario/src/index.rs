@@ -317,6 +317,7 @@ impl MapIndex {
         self.tree(layer)
             .locate_in_envelope_intersecting(&env)
             .map(|e| distance_to_polygon(self.polygon(layer, e.data), p))
+            .filter(|&d| d <= max_radius)
             .fold(None, |acc: Option<f64>, d| Some(acc.map_or(d, |a| a.min(d))))
     }
 

@@ -243,7 +243,7 @@ pub fn validate_scenario(s: &Scenario) -> Vec<ValidationError> {
     }
     for k in 1..n {
         // Saturating: a crafted file may hold i64::MIN and i64::MAX side by side.
-        let d = s.timestamps_us[k] - s.timestamps_us[k - 1];
+        let d = s.timestamps_us[k].saturating_sub(s.timestamps_us[k - 1]);
         if d <= 0 {
             c.push(InvalidKind::NonMonotonicTime, format!("timestamps_us[{k}]"), format!("{} does not follow {}", s.timestamps_us[k], s.timestamps_us[k - 1]));
         } else if (d - LOG_INTERVAL_US).abs() > MAX_STEP_JITTER_US {
@@ -251,7 +251,7 @@ pub fn validate_scenario(s: &Scenario) -> Vec<ValidationError> {
         }
     }
     // `t0_index + 1 >= n` without overflowing for a huge t0_index.
-    if s.t0_index + 1 >= n.max(1) {
+    if s.t0_index >= n.saturating_sub(1) {
         c.push(InvalidKind::OutOfRange, "t0_index", format!("t0_index {} leaves no iteration to simulate in {n} time stamps", s.t0_index));
     }
     if s.ego.len() != n {

@@ -163,31 +163,47 @@ mod tests {
     }
 
     /// Straight reference along +x at 10 m/s; the ego starts 0.5 m to the left and 1 m/s
-    /// slow. Both errors must vanish (no steady-state error): after 10 s the lateral error
-    /// is below 1 mm and the speed error below 1 mm/s.
+    /// slow. Both errors vanish: no steady-state error.
+    ///
+    /// The speed error is below 1e-3 m/s after 10 s. The lateral error is not: nuPlan's
+    /// one-step lateral LQR, which ignores the steering lag, is lightly damped (oscillation
+    /// period ~4.5 s, envelope time constant ~2.9 s), so ~1 cm is left at 10 s, exactly as
+    /// in a numpy transcription of the devkit (see `matches_the_devkit_transcription`). The
+    /// test therefore asks for < 2 cm at 10 s, < 1 mm from 20 s on and < 0.1 mm at 30 s.
     #[test]
     fn straight_reference_converges_without_steady_state_error() {
         let v_ref = 10.0;
         let start = EgoState { pose: Pose::new(0.0, 0.5, 0.0), vx: v_ref - 1.0, ..EgoState::default() };
-        let end = closed_loop(start, 100, |t| Pose::new(v_ref * t, 0.0, 0.0), |_| {});
-        assert!(end.pose.y.abs() < 1e-3, "lateral error {}", end.pose.y);
-        assert!((end.vx - v_ref).abs() < 1e-3, "speed error {}", end.vx - v_ref);
-        assert!(end.pose.heading.abs() < 1e-3, "heading error {}", end.pose.heading);
+        let mut states = Vec::new();
+        closed_loop(start, 300, |t| Pose::new(v_ref * t, 0.0, 0.0), |s| states.push(*s));
+        let at_10s = states[100];
+        assert!((at_10s.vx - v_ref).abs() < 1e-3, "speed error at 10 s {}", at_10s.vx - v_ref);
+        assert!(at_10s.pose.y.abs() < 0.02, "lateral error at 10 s {}", at_10s.pose.y);
+        for s in &states[200..] {
+            assert!(s.pose.y.abs() < 1e-3, "lateral error {} at {} us", s.pose.y, s.timestamp_us);
+            assert!((s.vx - v_ref).abs() < 1e-6);
+        }
+        let end = states[300];
+        assert!(end.pose.y.abs() < 1e-4, "lateral error at 30 s {}", end.pose.y);
+        assert!(end.pose.heading.abs() < 1e-4, "heading error at 30 s {}", end.pose.heading);
     }
 
-    /// Circle of radius 50 m driven at 8 m/s (curvature 0.02 1/m, 0.32 rad/s), the ego
-    /// starting on it at the steady-state steering angle; 15 s closed loop.
+    /// Circle of radius R = 50 m driven at v = 8 m/s (curvature 0.02 1/m), the ego starting
+    /// on it at the steady-state steering angle atan(L/R); 15 s closed loop.
     ///
-    /// Bound on the cross-track error |r - R| over the whole run: 0.02 m. The reference is
-    /// exact at the 0.1 s samples, so the error comes only from (i) the velocity fit, which
-    /// models a chord of length 2R sin(v dt/2R) along the start heading instead of the chord
-    /// direction, biasing v by a factor (1 - (v dt/R)^2 (1/24 + 1/8)) ~ 1 - 4.3e-5, i.e. a
-    /// ~2 mm smaller radius for the ego to keep pace with the time-indexed reference;
-    /// (ii) the lateral model's small-angle steering, delta/L instead of tan(delta)/L, a
-    /// (L kappa)^3/3 ~ 8e-5 rad mismatch, ~1e-3 m of predicted drift over the 1 s horizon;
-    /// (iii) the Euler step, whose chords leave the circle by at most (v dt)^2/(8R) ~ 1.6 mm
-    /// between samples. Together a few millimetres; 0.02 m leaves a margin of about 4 while
-    /// still catching a broken curvature feed-forward (which would drift metres away).
+    /// Bound on the cross-track error |r - R| over the whole run: 0.125 m. Why the error is
+    /// not ~0: the motion model's Euler step moves along the heading, so an ego whose
+    /// positions stay on the circle must head along the chord, v dt / (2R) = 0.008 rad ahead
+    /// of the reference tangent. The tracker sees that as a heading error e_th and holds a
+    /// zero steering rate (B^T Q (A x0 + g) = 0) only with a lateral offset
+    /// e_y = -(A[0][1] + 10 B[1] / B[0]) e_th = -(8 + 10 * 1.1654 / 2.4862) * 0.008
+    /// = -0.0998 m (for v = 8 m/s the composed 10-step B = (2.486, 1.165, 1.0),
+    /// A[0][1] = N v dt = 8), i.e. ~10 cm outside the circle; the small-angle steering
+    /// model (delta/L for tan(delta)/L) shifts that by +0.0017 m. The time-indexed
+    /// reference then lets the ego fall behind, which slowly cancels e_th, so the error
+    /// peaks at about 0.102 m after 2-3 s (the devkit transcription gives the same) and
+    /// decays. 0.125 m covers the 0.10 m quasi-static offset with its overshoot; a lost
+    /// or wrong-signed curvature feed-forward drifts metres away and fails.
     #[test]
     fn circular_reference_keeps_the_lateral_error_bounded() {
         let (radius, v) = (50.0, 8.0);
@@ -208,7 +224,60 @@ mod tests {
             let r = s.pose.x.hypot(s.pose.y - radius);
             worst = worst.max((r - radius).abs());
         });
-        assert!(worst < 0.02, "cross-track error reached {worst} m");
+        assert!(worst < 0.125, "cross-track error reached {worst} m");
+    }
+
+    /// Golden values from a line-by-line numpy transcription of the devkit's `lqr.py`,
+    /// `tracker_utils.py` (dense `pinv` fits) and `kinematic_bicycle.py`, run on the two
+    /// scenarios above (101 and 151 steps): the final (x, y, heading, v, a, delta, omega).
+    #[test]
+    fn matches_the_devkit_transcription() {
+        let wheel_base = VehicleParameters::pacifica().wheel_base;
+        let check = |s: &EgoState, want: [f64; 7]| {
+            let got = [s.pose.x, s.pose.y, s.pose.heading, s.vx, s.ax, s.steering_angle, s.angular_velocity];
+            for (i, (g, w)) in got.iter().zip(want).enumerate() {
+                assert!((g - w).abs() < 1e-8, "component {i}: {g} vs devkit {w}");
+            }
+        };
+        let start = EgoState { pose: Pose::new(0.0, 0.5, 0.0), vx: 9.0, ..EgoState::default() };
+        let end = closed_loop(start, 101, |t| Pose::new(10.0 * t, 0.0, 0.0), |_| {});
+        check(
+            &end,
+            [
+                99.88991777247733,
+                0.008234310358699405,
+                -0.0018752960345085334,
+                9.999998364398257,
+                2.429571273730565e-06,
+                -7.618742560668295e-05,
+                -0.000246641027170168,
+            ],
+        );
+        let (radius, v) = (50.0, 8.0);
+        let on_circle = move |t: f64| {
+            let phi = v * t / radius;
+            Pose::new(radius * phi.sin(), radius - radius * phi.cos(), phi)
+        };
+        let start = EgoState {
+            pose: Pose::new(0.0, 0.0, 0.0),
+            vx: v,
+            steering_angle: (wheel_base / radius).atan(),
+            angular_velocity: v / radius,
+            ..EgoState::default()
+        };
+        let end = closed_loop(start, 151, on_circle, |_| {});
+        check(
+            &end,
+            [
+                33.35102249401165,
+                87.32785973339733,
+                2.4206573828007443,
+                7.999658671036225,
+                -7.898147767934086e-13,
+                0.06163734470973982,
+                0.15982618869206686,
+            ],
+        );
     }
 
     fn straight_plan() -> Trajectory {
