@@ -1,4 +1,5 @@
 //! Closed-loop behaviour of the simulator with the rule-based planners.
+#![allow(clippy::unwrap_used, clippy::expect_used)] // tests may panic on broken fixtures
 
 use rayon::ThreadPoolBuilder;
 use soe_e2e::indexed;

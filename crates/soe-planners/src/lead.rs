@@ -35,8 +35,14 @@ pub fn find_lead(
             best = Some(Lead { gap, speed });
         }
     };
+    let (s_lo, s_hi) = (s_ego - 10.0, s_front + horizon + 10.0);
+    let ego_point = path.pose_at(s_ego).point();
     for a in agents {
-        let pr = path.project(a.pose.point());
+        // Nothing farther (in a straight line) than the look-ahead can be within it on the path.
+        if a.pose.point().distance(ego_point) > horizon + front + a.length {
+            continue;
+        }
+        let pr = path.project_window(a.pose.point(), s_lo, s_hi);
         if pr.s <= s_ego || pr.s > s_front + horizon {
             continue;
         }
@@ -45,7 +51,7 @@ pub fn find_lead(
         let mut min_lat = f64::INFINITY;
         let mut min_s = f64::INFINITY;
         for c in corners {
-            let q = path.project(c);
+            let q = path.project_window(c, s_lo, s_hi);
             min_lat = min_lat.min(q.distance);
             min_s = min_s.min(q.s);
         }

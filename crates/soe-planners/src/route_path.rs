@@ -71,6 +71,18 @@ impl RoutePath {
     pub fn project(&self, p: Point) -> Projection {
         project_on_polyline(&self.pts, &self.cum, p)
     }
+    /// Projection restricted to the stretch `[s_lo, s_hi]` of the path (cheap on long paths).
+    pub fn project_window(&self, p: Point, s_lo: f64, s_hi: f64) -> Projection {
+        let i0 = self.cum.partition_point(|&c| c < s_lo).saturating_sub(1);
+        let i1 = (self.cum.partition_point(|&c| c <= s_hi) + 1).min(self.pts.len());
+        if i1 < i0 + 2 {
+            return self.project(p);
+        }
+        let mut pr = project_on_polyline(&self.pts[i0..i1], &self.cum[i0..i1], p);
+        pr.segment += i0;
+        pr
+    }
+
     /// Pose at arc length `s` (clamped).
     pub fn pose_at(&self, s: f64) -> Pose {
         interpolate_polyline(&self.pts, &self.cum, s)

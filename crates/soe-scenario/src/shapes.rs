@@ -68,6 +68,24 @@ impl ConvexShape {
         self.bounds_gap(other)
     }
 
+    /// Distance from the segment `[a, b]` to this shape (0 when they meet).
+    pub fn distance_to_segment(&self, a: Point, b: Point) -> f64 {
+        if self.intersects_segment(a, b) {
+            return 0.0;
+        }
+        let pts = self.points();
+        let n = pts.len();
+        let mut best = f64::INFINITY;
+        for i in 0..n {
+            let (c, d) = (pts[i], pts[(i + 1) % n]);
+            best = best
+                .min(crate::geometry::distance_to_segment(a, c, d))
+                .min(crate::geometry::distance_to_segment(b, c, d))
+                .min(crate::geometry::distance_to_segment(c, a, b));
+        }
+        best
+    }
+
     /// Whether the segment `[a, b]` meets this shape.
     pub fn intersects_segment(&self, a: Point, b: Point) -> bool {
         let pts = self.points();
@@ -102,6 +120,43 @@ impl CompoundShape {
             }
         }
         best
+    }
+}
+
+/// A polyline buffered by a half width, kept as segments (no polygons are built): the corridor
+/// an agent or planner looks along. Joins and caps are round, so it reaches at most
+/// `half_width` past each end beyond a flat-capped buffer.
+#[derive(Debug, Clone)]
+pub struct Corridor {
+    pts: Vec<Point>,
+    half_width: f64,
+    lo: Point,
+    hi: Point,
+}
+
+impl Corridor {
+    /// A corridor along `pts`.
+    pub fn new(pts: Vec<Point>, half_width: f64) -> Self {
+        let (lo, hi) = bounds(&pts);
+        let pad = Point::splat(half_width);
+        Self { pts, half_width, lo: lo - pad, hi: hi + pad }
+    }
+
+    /// Whether any piece of `shape` comes within the half width of the centre polyline.
+    pub fn meets(&self, shape: &CompoundShape) -> bool {
+        shape.parts.iter().any(|part| {
+            let (plo, phi) = part.bounds();
+            if phi.x < self.lo.x || plo.x > self.hi.x || phi.y < self.lo.y || plo.y > self.hi.y {
+                return false;
+            }
+            self.pts.windows(2).any(|w| {
+                let (slo, shi) = (w[0].min(w[1]) - self.half_width, w[0].max(w[1]) + self.half_width);
+                if phi.x < slo.x || plo.x > shi.x || phi.y < slo.y || plo.y > shi.y {
+                    return false;
+                }
+                part.distance_to_segment(w[0], w[1]) <= self.half_width
+            })
+        })
     }
 }
 

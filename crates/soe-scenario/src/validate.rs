@@ -273,7 +273,7 @@ pub fn validate_scenario(s: &Scenario) -> Vec<ValidationError> {
         }
         c.finite(|| base.clone(), &[("length", a.length), ("width", a.width), ("height", a.height)]);
         if a.length <= 0.0 || a.width <= 0.0 || a.height <= 0.0 {
-            c.push(InvalidKind::NonPositiveSize, format!("{base}"), format!("box {} x {} x {} m must be positive", a.length, a.width, a.height));
+            c.push(InvalidKind::NonPositiveSize, base.clone(), format!("box {} x {} x {} m must be positive", a.length, a.width, a.height));
         }
         if a.states.len() != n {
             c.push(InvalidKind::LengthMismatch, format!("{base}.states"), format!("has {} entries for {n} time stamps", a.states.len()));

@@ -3,7 +3,7 @@
 
 mod common;
 
-use common::{Rng, bf_inside, bf_poly_dist, bf_polyline_dist, bf_segments, grid_map, offset};
+use common::{Rng, bf_inside, bf_polyline_dist, bf_segments, grid_map, offset};
 use glam::DVec2;
 use proptest::prelude::*;
 use soe_scenario::{Crosswalk, Lane, LaneConnector, Layer, Map, MapIndex, TurnType, validate_map};
@@ -85,8 +85,11 @@ fn check_point(oracle: &Oracle, idx: &MapIndex, p: DVec2, radius: f64) -> Result
     for (layer, polys) in &oracle.layers {
         let layer = *layer;
         let n = polys.len();
-        let inside = |i: usize| polys[i].as_ref().is_some_and(|q| bf_inside(q, p));
-        let near_edge = |i: usize| polys[i].as_ref().is_some_and(|q| ring_dist(q, p) < AMBIGUOUS);
+        // (inside, distance to the ring) of every polygon of the layer.
+        let info: Vec<Option<(bool, f64)>> =
+            polys.iter().map(|q| q.as_ref().map(|q| (bf_inside(q, p), ring_dist(q, p)))).collect();
+        let inside = |i: usize| info[i].is_some_and(|(inside, _)| inside);
+        let near_edge = |i: usize| info[i].is_some_and(|(_, d)| d < AMBIGUOUS);
         // containing()
         same_set(&idx.containing(layer, p), n, inside, near_edge)
             .map_err(|e| format!("containing({layer:?}, {p}): {e}"))?;
@@ -99,7 +102,7 @@ fn check_point(oracle: &Oracle, idx: &MapIndex, p: DVec2, radius: f64) -> Result
             drivable_ambiguous |= (0..n).any(near_edge);
         }
         // within_radius()
-        let dist = |i: usize| polys[i].as_ref().map(|q| bf_poly_dist(q, p));
+        let dist = |i: usize| info[i].map(|(inside, d)| if inside { 0.0 } else { d });
         same_set(
             &idx.within_radius(layer, p, radius),
             n,

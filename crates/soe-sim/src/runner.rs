@@ -34,6 +34,7 @@ pub struct SimConfig {
 
 /// How the ego executes a plan.
 #[derive(Debug, Clone)]
+#[allow(clippy::large_enum_variant)] // one per simulation; boxing buys nothing
 pub enum EgoController {
     /// LQR tracker + kinematic bicycle (nuPlan's closed-loop default).
     TwoStage(TwoStageController),

@@ -5,8 +5,8 @@
 //! (`AngularInterpolator`). Queries outside `[start, end]` are an assertion failure in the
 //! devkit; here they give `None`.
 
-use soe_scenario::geometry::{Pose, unwrap_angles, wrap_angle};
 use soe_scenario::Trajectory;
+use soe_scenario::geometry::{Pose, unwrap_angles, wrap_angle};
 use thiserror::Error;
 
 /// Why a planned trajectory cannot be executed (what is wrong, and where).
@@ -60,7 +60,9 @@ pub enum TrajectoryError {
         now_us: i64,
     },
     /// The trajectory does not reach far enough past the current time.
-    #[error("trajectory covers {horizon_s} s after the current time; at least {min_horizon_s} s are required")]
+    #[error(
+        "trajectory covers {horizon_s} s after the current time; at least {min_horizon_s} s are required"
+    )]
     HorizonTooShort {
         /// Time covered after now, s.
         horizon_s: f64,
@@ -123,7 +125,10 @@ pub fn validate_trajectory(
     let required_us = (min_horizon_s * 1e6).round();
     let covered_us = end_us.saturating_sub(now_us);
     if (covered_us as f64) < required_us {
-        return Err(TrajectoryError::HorizonTooShort { horizon_s: covered_us as f64 * 1e-6, min_horizon_s });
+        return Err(TrajectoryError::HorizonTooShort {
+            horizon_s: covered_us as f64 * 1e-6,
+            min_horizon_s,
+        });
     }
     Ok(())
 }
@@ -216,6 +221,7 @@ pub fn pose_at(traj: &Trajectory, timestamp_us: i64) -> Option<Pose> {
 }
 
 #[cfg(test)]
+#[allow(clippy::unwrap_used, clippy::expect_used)]
 mod tests {
     use super::*;
     use soe_scenario::TrajectoryPoint;
@@ -257,7 +263,8 @@ mod tests {
 
     #[test]
     fn validation_names_the_problem() {
-        let ok = traj(&[(0, 0.0, 0.0, 0.0), (4_000_000, 1.0, 0.0, 0.0), (8_000_000, 2.0, 0.0, 0.0)]);
+        let ok =
+            traj(&[(0, 0.0, 0.0, 0.0), (4_000_000, 1.0, 0.0, 0.0), (8_000_000, 2.0, 0.0, 0.0)]);
         assert_eq!(validate_trajectory(&ok, 0, 8.0), Ok(()));
         assert!(matches!(
             validate_trajectory(&ok, 100_000, 8.0),
@@ -268,8 +275,14 @@ mod tests {
         assert!(matches!(e, TrajectoryError::NonFinite { index: 1, .. }));
         assert!(e.to_string().contains("point 1"), "{e}");
         let dup = traj(&[(0, 0.0, 0.0, 0.0), (0, 1.0, 0.0, 0.0)]);
-        assert!(matches!(validate_trajectory(&dup, 0, 0.0), Err(TrajectoryError::NotIncreasing { index: 1, .. })));
-        assert!(matches!(validate_trajectory(&ok, -1, 0.0), Err(TrajectoryError::StartsAfterNow { .. })));
+        assert!(matches!(
+            validate_trajectory(&dup, 0, 0.0),
+            Err(TrajectoryError::NotIncreasing { index: 1, .. })
+        ));
+        assert!(matches!(
+            validate_trajectory(&ok, -1, 0.0),
+            Err(TrajectoryError::StartsAfterNow { .. })
+        ));
         assert!(matches!(
             validate_trajectory(&ok, 8_000_001, 0.0),
             Err(TrajectoryError::EndsBeforeNow { .. })
@@ -287,7 +300,12 @@ mod tests {
 
     #[test]
     fn sorted_batch_matches_single_queries() {
-        let tr = traj(&[(0, 0.0, 0.0, 3.0), (130_000, 1.0, 0.5, -3.0), (170_000, 2.0, 0.0, -2.0), (400_000, 3.0, 1.0, 1.0)]);
+        let tr = traj(&[
+            (0, 0.0, 0.0, 3.0),
+            (130_000, 1.0, 0.5, -3.0),
+            (170_000, 2.0, 0.0, -2.0),
+            (400_000, 3.0, 1.0, 1.0),
+        ]);
         let it = TrajectoryInterpolator::new(&tr).unwrap();
         let times: Vec<i64> = (0..=40).map(|k| k * 10_000).collect();
         let mut out = Vec::new();

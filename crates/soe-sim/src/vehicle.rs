@@ -7,8 +7,8 @@
 //! `get_velocity_shifted` / `get_acceleration_shifted` exactly, including the component-wise
 //! acceleration formula that is not textbook rigid-body kinematics (spec section 1.7).
 
-use soe_scenario::geometry::{Point, Pose, box_corners};
 use soe_scenario::EgoState;
+use soe_scenario::geometry::{Point, Pose, box_corners};
 
 /// Dimensions of the ego vehicle, metres (nuPlan `VehicleParameters`).
 #[derive(Debug, Clone, Copy, PartialEq)]

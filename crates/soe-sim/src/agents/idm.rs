@@ -6,7 +6,7 @@
 
 use crate::vehicle::VehicleParameters;
 use soe_scenario::geometry::{Point, Pose, cumulative_lengths, interpolate_polyline};
-use soe_scenario::shapes::{CompoundShape, ConvexShape, buffered_polyline};
+use soe_scenario::shapes::{CompoundShape, ConvexShape, Corridor, buffered_polyline};
 use soe_scenario::{AgentType, EgoState, Layer, LightStatus, MapIndex, ObservedAgent, Scenario, SegIdx};
 use std::collections::{HashMap, VecDeque};
 
@@ -130,6 +130,20 @@ impl IdmAgent {
 }
 
 const MAX_ROUTE_SEGMENTS: usize = 5;
+
+/// How far along its path an agent looks for a lead, m. nuPlan looks along the whole path to
+/// go; at 150 m the IDM interaction term is below 3 % even at 15 m/s (docs/metrics.md).
+pub const CORRIDOR_LOOKAHEAD: f64 = 150.0;
+
+/// Keeps at most four vertices of a short polyline (the swept area ahead of an agent), so that
+/// its occupancy is a few convex pieces rather than one per map vertex.
+fn coarsen(pts: &[Point]) -> Vec<Point> {
+    if pts.len() <= 4 {
+        return pts.to_vec();
+    }
+    let n = pts.len() - 1;
+    vec![pts[0], pts[n / 3], pts[2 * n / 3], pts[n]]
+}
 
 /// The reactive agents of one scenario.
 #[derive(Debug, Clone)]
@@ -294,11 +308,12 @@ impl IdmAgents {
                 .filter_map(|&sl| ConvexShape::hull(&map.stop_lines[sl].polygon))
                 .map(|s| CompoundShape { parts: vec![s] })
                 .collect();
-            let corridor = buffered_polyline(&a.path.slice(a.progress, a.path.length()), a.width / 2.0);
+            let corridor_end = a.path.length().min(a.progress + CORRIDOR_LOOKAHEAD);
+            let corridor = Corridor::new(a.path.slice(a.progress, corridor_end), a.width / 2.0);
             let heading = a.pose().heading;
             let mut lead: Option<(f64, f64)> = None;
             let mut consider = |shape: &CompoundShape, who: Occupant, agents: &[IdmAgent]| {
-                if !corridor.intersects(shape) {
+                if !corridor.meets(shape) {
                     return;
                 }
                 let d = a.geometry.distance(shape);
@@ -334,7 +349,7 @@ impl IdmAgents {
             a.velocity = (a.velocity + dt * acc).max(0.0);
             // Stored geometry: the box plus the path it will sweep over the next headway.
             let mut parts: Vec<ConvexShape> = a.box_shape().into_iter().collect();
-            let ahead = a.path.slice(a.progress - a.length / 2.0, a.progress + a.length / 2.0 + a.velocity * p.headway_time);
+            let ahead = coarsen(&a.path.slice(a.progress - a.length / 2.0, a.progress + a.length / 2.0 + a.velocity * p.headway_time));
             parts.extend(buffered_polyline(&ahead, a.width / 2.0).parts);
             a.geometry = CompoundShape { parts };
             self.agents[idx] = a;

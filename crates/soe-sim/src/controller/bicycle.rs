@@ -55,8 +55,7 @@ impl KinematicBicycle {
         // Command lags (`_update_commands`).
         let ideal_delta = dt * cmd.steering_rate + delta;
         let accel_f = dt / (dt + self.accel_time_constant) * (cmd.acceleration - accel) + accel;
-        let delta_f =
-            dt / (dt + self.steering_angle_time_constant) * (ideal_delta - delta) + delta;
+        let delta_f = dt / (dt + self.steering_angle_time_constant) * (ideal_delta - delta) + delta;
         let rate_f = (delta_f - delta) / dt;
 
         // State derivative at the old state (`get_state_dot`).
@@ -141,7 +140,11 @@ mod tests {
                 let rate = (target - s.steering_angle) / dt;
                 s = m.propagate(&s, Command { acceleration: 0.0, steering_rate: rate }, dt);
                 let expect = target * (1.0 - (1.0 - g).powi(k));
-                assert!((s.steering_angle - expect).abs() < 1e-12, "dt {dt} k {k}: {} vs {expect}", s.steering_angle);
+                assert!(
+                    (s.steering_angle - expect).abs() < 1e-12,
+                    "dt {dt} k {k}: {} vs {expect}",
+                    s.steering_angle
+                );
             }
             // Constant rate: effective rate g * cmd, angle ramps by g * cmd * dt per step.
             let mut s = at_rest(0.0, 0.0, 0.0, 0.0);

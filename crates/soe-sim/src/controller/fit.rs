@@ -173,7 +173,8 @@ mod tests {
     fn dense_solve(mut a: Vec<Vec<f64>>, mut b: Vec<f64>) -> Vec<f64> {
         let n = b.len();
         for col in 0..n {
-            let piv = (col..n).max_by(|&i, &j| a[i][col].abs().total_cmp(&a[j][col].abs())).unwrap();
+            let piv =
+                (col..n).max_by(|&i, &j| a[i][col].abs().total_cmp(&a[j][col].abs())).unwrap();
             a.swap(col, piv);
             b.swap(col, piv);
             for r in col + 1..n {
@@ -287,7 +288,8 @@ mod tests {
             state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
             ((state >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
         };
-        let (mut x, mut y, mut h, mut v, mut kappa) = (rnd() * 100.0, rnd() * 100.0, rnd() * 3.0, 5.0 + 5.0 * rnd(), 0.0);
+        let (mut x, mut y, mut h, mut v, mut kappa) =
+            (rnd() * 100.0, rnd() * 100.0, rnd() * 3.0, 5.0 + 5.0 * rnd(), 0.0);
         let mut out = Vec::with_capacity(n);
         for _ in 0..n {
             out.push(Pose::new(x + 0.02 * rnd(), y + 0.02 * rnd(), wrap_angle(h + 0.01 * rnd())));
@@ -339,14 +341,16 @@ mod tests {
                 _ => 0.0,
             }
         };
-        let mut b: Vec<f64> = (0..5).map(|i| (0..5).map(|j| dense(i, j) * x_true[j]).sum()).collect();
+        let mut b: Vec<f64> =
+            (0..5).map(|i| (0..5).map(|j| dense(i, j) * x_true[j]).sum()).collect();
         solve_pentadiagonal_spd(&mut d, &mut o1, &mut o2, &mut b);
         for i in 0..5 {
             assert!((b[i] - x_true[i]).abs() < 1e-12);
         }
         let mut d = vec![4.0, 5.0, 6.0];
         let mut o = vec![1.0, -2.0];
-        let mut b = vec![4.0 * 1.0 + 1.0 * 2.0, 1.0 + 5.0 * 2.0 - 2.0 * 3.0, -2.0 * 2.0 + 6.0 * 3.0];
+        let mut b =
+            vec![4.0 * 1.0 + 1.0 * 2.0, 1.0 + 5.0 * 2.0 - 2.0 * 3.0, -2.0 * 2.0 + 6.0 * 3.0];
         solve_tridiagonal_spd(&mut d, &mut o, &mut b);
         for (got, want) in b.iter().zip([1.0, 2.0, 3.0]) {
             assert!((got - want).abs() < 1e-12);

@@ -181,7 +181,10 @@ impl LqrTracker {
 
         // Step 5: stopping.
         if v_ref <= self.stopping_velocity && v0 <= self.stopping_velocity {
-            return Command { acceleration: -self.stopping_proportional_gain * (v0 - v_ref), steering_rate: 0.0 };
+            return Command {
+                acceleration: -self.stopping_proportional_gain * (v0 - v_ref),
+                steering_rate: 0.0,
+            };
         }
 
         // Step 6: longitudinal one-step LQR, acceleration held over the horizon.
@@ -226,7 +229,11 @@ impl LqrTracker {
 
     /// [`LqrTracker::command`] with its preconditions checked and a finite result
     /// guaranteed.
-    pub fn checked_command(&self, state: &EgoState, reference: &Reference) -> Result<Command, TrackError> {
+    pub fn checked_command(
+        &self,
+        state: &EgoState,
+        reference: &Reference,
+    ) -> Result<Command, TrackError> {
         if !state.is_finite() {
             return Err(TrackError::NonFiniteState);
         }
@@ -332,7 +339,11 @@ mod tests {
             let s = EgoState { vx: v0, ..EgoState::default() };
             let cmd = tracker.track(&s, &traj).unwrap();
             let expect = 10.0 / 11.0 * (v_ref - v0);
-            assert!((cmd.acceleration - expect).abs() < 1e-9, "v0 {v0}: {} vs {expect}", cmd.acceleration);
+            assert!(
+                (cmd.acceleration - expect).abs() < 1e-9,
+                "v0 {v0}: {} vs {expect}",
+                cmd.acceleration
+            );
             assert!(cmd.steering_rate.abs() < 1e-12);
         }
     }

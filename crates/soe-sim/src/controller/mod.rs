@@ -30,7 +30,9 @@ pub enum TrackError {
     #[error("invalid trajectory: {0}")]
     Trajectory(#[from] TrajectoryError),
     /// The trajectory spans less than one resampling interval, so no velocity can be fitted.
-    #[error("trajectory spans {duration_s} s, less than one {discretization_s} s resampling interval")]
+    #[error(
+        "trajectory spans {duration_s} s, less than one {discretization_s} s resampling interval"
+    )]
     TooShort {
         /// Span of the trajectory, s.
         duration_s: f64,
@@ -59,7 +61,9 @@ pub enum TrackError {
         next_us: i64,
     },
     /// Finite inputs still overflowed to a non-finite command.
-    #[error("tracker produced a non-finite command (acceleration {acceleration}, steering rate {steering_rate})")]
+    #[error(
+        "tracker produced a non-finite command (acceleration {acceleration}, steering rate {steering_rate})"
+    )]
     NonFiniteCommand {
         /// The acceleration computed.
         acceleration: f64,
@@ -86,7 +90,12 @@ impl TwoStageController {
     /// One simulation step: tracks `traj` from `state` and propagates to
     /// `next_timestamp_us`, with `dt` the difference of the time stamps (as the devkit's
     /// `update_state`). The result carries exactly `next_timestamp_us`.
-    pub fn step(&self, state: &EgoState, traj: &Trajectory, next_timestamp_us: i64) -> Result<EgoState, TrackError> {
+    pub fn step(
+        &self,
+        state: &EgoState,
+        traj: &Trajectory,
+        next_timestamp_us: i64,
+    ) -> Result<EgoState, TrackError> {
         let dt_s = self.step_seconds(state, next_timestamp_us)?;
         let cmd = self.tracker.track(state, traj)?;
         Ok(self.propagate(state, cmd, dt_s, next_timestamp_us))
@@ -124,9 +133,9 @@ impl TwoStageController {
 #[allow(clippy::unwrap_used, clippy::expect_used)]
 mod tests {
     use super::*;
+    use crate::vehicle::VehicleParameters;
     use proptest::prelude::*;
     use soe_scenario::TrajectoryPoint;
-    use crate::vehicle::VehicleParameters;
     use soe_scenario::geometry::Pose;
 
     const STEP_US: i64 = 100_000;
@@ -173,7 +182,8 @@ mod tests {
     #[test]
     fn straight_reference_converges_without_steady_state_error() {
         let v_ref = 10.0;
-        let start = EgoState { pose: Pose::new(0.0, 0.5, 0.0), vx: v_ref - 1.0, ..EgoState::default() };
+        let start =
+            EgoState { pose: Pose::new(0.0, 0.5, 0.0), vx: v_ref - 1.0, ..EgoState::default() };
         let mut states = Vec::new();
         closed_loop(start, 300, |t| Pose::new(v_ref * t, 0.0, 0.0), |s| states.push(*s));
         let at_10s = states[100];
@@ -234,7 +244,15 @@ mod tests {
     fn matches_the_devkit_transcription() {
         let wheel_base = VehicleParameters::pacifica().wheel_base;
         let check = |s: &EgoState, want: [f64; 7]| {
-            let got = [s.pose.x, s.pose.y, s.pose.heading, s.vx, s.ax, s.steering_angle, s.angular_velocity];
+            let got = [
+                s.pose.x,
+                s.pose.y,
+                s.pose.heading,
+                s.vx,
+                s.ax,
+                s.steering_angle,
+                s.angular_velocity,
+            ];
             for (i, (g, w)) in got.iter().zip(want).enumerate() {
                 assert!((g - w).abs() < 1e-8, "component {i}: {g} vs devkit {w}");
             }
@@ -348,9 +366,8 @@ mod tests {
             };
             let state = EgoState { timestamp_us: now, pose: Pose::new(x, y, h), vx: v, steering_angle: delta, ..EgoState::default() };
             let c = TwoStageController::nuplan();
-            match c.tracker.track(&state, &traj) {
-                Ok(cmd) => prop_assert!(cmd.acceleration.is_finite() && cmd.steering_rate.is_finite()),
-                Err(_) => {}
+            if let Ok(cmd) = c.tracker.track(&state, &traj) {
+                prop_assert!(cmd.acceleration.is_finite() && cmd.steering_rate.is_finite());
             }
             if let Ok(next) = c.step(&state, &traj, now + STEP_US) {
                 prop_assert!(next.is_finite());
@@ -369,7 +386,10 @@ mod tests {
         let short = Trajectory { points: traj.points[..1].to_vec() };
         assert!(matches!(c.step(&s, &short, STEP_US), Err(TrackError::Trajectory(_))));
         let tiny = Trajectory {
-            points: vec![traj.points[0], TrajectoryPoint { timestamp_us: 50_000, pose: Pose::new(0.5, 0.0, 0.0) }],
+            points: vec![
+                traj.points[0],
+                TrajectoryPoint { timestamp_us: 50_000, pose: Pose::new(0.5, 0.0, 0.0) },
+            ],
         };
         assert!(matches!(c.step(&s, &tiny, STEP_US), Err(TrackError::TooShort { .. })));
         let next = c.step(&s, &traj, 100_000).unwrap();
@@ -382,6 +402,9 @@ mod tests {
         let traj = plan(0, |t| Pose::new(8.0 * t, 0.3 * t * t, 0.075 * t));
         let r = c.tracker.prepare(&traj).unwrap();
         let s = EgoState { pose: Pose::new(0.2, -0.1, 0.02), vx: 7.0, ..EgoState::default() };
-        assert_eq!(c.step(&s, &traj, STEP_US).unwrap(), c.step_with_reference(&s, &r, STEP_US).unwrap());
+        assert_eq!(
+            c.step(&s, &traj, STEP_US).unwrap(),
+            c.step_with_reference(&s, &r, STEP_US).unwrap()
+        );
     }
 }
