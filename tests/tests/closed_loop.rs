@@ -5,11 +5,15 @@ use rayon::ThreadPoolBuilder;
 use soe_e2e::indexed;
 use soe_planners::{IdmPlanner, LogReplayPlanner, PdmClosedPlanner};
 use soe_scenario::{AgentMode, Scenario, SimLog, Trajectory, builder, io};
-use soe_sim::{EgoController, Episode, Planner, PlannerError, PlannerInitialization, PlannerInput, SimConfig, simulate_batch};
+use soe_sim::{
+    EgoController, Episode, Planner, PlannerError, PlannerInitialization, PlannerInput, SimConfig,
+    simulate_batch,
+};
 
 fn run(scenarios: &[Scenario], planner: &mut dyn Planner, cfg: &SimConfig) -> Vec<SimLog> {
     let maps = indexed(scenarios);
-    let eps: Vec<Episode<'_>> = scenarios.iter().zip(&maps).map(|(scenario, map)| Episode { scenario, map }).collect();
+    let eps: Vec<Episode<'_>> =
+        scenarios.iter().zip(&maps).map(|(scenario, map)| Episode { scenario, map }).collect();
     simulate_batch(&eps, planner, cfg)
 }
 
@@ -17,7 +21,8 @@ fn run(scenarios: &[Scenario], planner: &mut dyn Planner, cfg: &SimConfig) -> Ve
 fn log_replay_with_perfect_tracking_reproduces_the_expert_log() {
     let scenarios = builder::example_set();
     for mode in [AgentMode::NonReactive, AgentMode::Reactive] {
-        let cfg = SimConfig { controller: EgoController::PerfectTracking, ..SimConfig::nuplan(mode) };
+        let cfg =
+            SimConfig { controller: EgoController::PerfectTracking, ..SimConfig::nuplan(mode) };
         let logs = run(&scenarios, &mut LogReplayPlanner, &cfg);
         for (s, log) in scenarios.iter().zip(&logs) {
             assert!(log.failure.is_none(), "{}: {:?}", s.id, log.failure);
@@ -130,11 +135,17 @@ fn results_do_not_depend_on_the_thread_count() {
         for threads in [1, 2, 3] {
             let pool = ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
             let (idm, pdm) = pool.install(|| {
-                (run(&scenarios, &mut IdmPlanner::default(), &cfg), run(&scenarios, &mut PdmClosedPlanner::default(), &cfg))
+                (
+                    run(&scenarios, &mut IdmPlanner::default(), &cfg),
+                    run(&scenarios, &mut PdmClosedPlanner::default(), &cfg),
+                )
             });
             outputs.push((simlog_bytes(&idm), simlog_bytes(&pdm)));
         }
-        assert!(outputs.windows(2).all(|w| w[0] == w[1]), "{mode:?}: results differ across thread counts");
+        assert!(
+            outputs.windows(2).all(|w| w[0] == w[1]),
+            "{mode:?}: results differ across thread counts"
+        );
     }
 }
 
@@ -152,7 +163,8 @@ fn batch_results_equal_single_scenario_results() {
 #[test]
 fn idm_planner_follows_and_stops() {
     let scenarios = builder::example_set();
-    let logs = run(&scenarios, &mut IdmPlanner::default(), &SimConfig::nuplan(AgentMode::NonReactive));
+    let logs =
+        run(&scenarios, &mut IdmPlanner::default(), &SimConfig::nuplan(AgentMode::NonReactive));
     for log in &logs {
         assert!(log.failure.is_none(), "{}: {:?}", log.scenario_id, log.failure);
     }

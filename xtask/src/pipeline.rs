@@ -27,23 +27,39 @@ pub fn run(a: &PipelineArgs) -> Result<()> {
     let root = a.out.join(&a.profile);
     let scen_dir = root.join("scenarios");
     for s in &scenarios {
-        io::save_scenario(s, &scen_dir.join(format!("{}.ron", s.id))).with_context(|| format!("gen: writing {}", s.id))?;
+        io::save_scenario(s, &scen_dir.join(format!("{}.ron", s.id)))
+            .with_context(|| format!("gen: writing {}", s.id))?;
     }
     println!("gen: {} scenarios in {}", scenarios.len(), scen_dir.display());
-    println!("{:<20} {:<10} {:>4} {:>7} {:>10} {:>10} {:>8}", "scenario", "planner", "mode", "failed", "ego_m", "expert_m", "final_m");
+    println!(
+        "{:<20} {:<10} {:>4} {:>7} {:>10} {:>10} {:>8}",
+        "scenario", "planner", "mode", "failed", "ego_m", "expert_m", "final_m"
+    );
     for planner in ["log", "idm", "pdm"] {
         for mode in [Mode::Nr, Mode::R] {
-            let out = root.join("baselines").join(format!("{planner}_{}", mode.agent_mode().short()));
+            let out =
+                root.join("baselines").join(format!("{planner}_{}", mode.agent_mode().short()));
             let rows = simulate_to(&scenarios, planner, mode, &out, 64)?;
             for r in rows {
                 println!(
                     "{:<20} {:<10} {:>4} {:>7} {:>10.1} {:>10.1} {:>8.2}",
-                    r.scenario, r.planner, r.mode, r.failed, r.ego_distance_m, r.expert_distance_m, r.final_displacement_m
+                    r.scenario,
+                    r.planner,
+                    r.mode,
+                    r.failed,
+                    r.ego_distance_m,
+                    r.expert_distance_m,
+                    r.final_displacement_m
                 );
             }
         }
     }
-    println!("baselines: SimLogs and summary.csv per planner and mode under {}", root.join("baselines").display());
-    println!("note: training, selection, SoE composition, metrics and the report are later pipeline stages (not built yet)");
+    println!(
+        "baselines: SimLogs and summary.csv per planner and mode under {}",
+        root.join("baselines").display()
+    );
+    println!(
+        "note: training, selection, SoE composition, metrics and the report are later pipeline stages (not built yet)"
+    );
     Ok(())
 }

@@ -81,7 +81,8 @@ fn summarize(s: &Scenario, log: &SimLog) -> SummaryRow {
         total
     };
     let n = log.steps.len();
-    let expert: Vec<_> = (0..n).filter_map(|i| s.ego.get(s.log_index(i))).map(|e| e.pose.point()).collect();
+    let expert: Vec<_> =
+        (0..n).filter_map(|i| s.ego.get(s.log_index(i))).map(|e| e.pose.point()).collect();
     let final_disp = match (log.steps.last(), expert.last()) {
         (Some(a), Some(b)) => a.ego.pose.point().distance(*b),
         _ => f64::NAN,
@@ -93,32 +94,56 @@ fn summarize(s: &Scenario, log: &SimLog) -> SummaryRow {
         mode: log.mode.short().to_string(),
         steps: n,
         failed: log.failure.is_some(),
-        failure: log.failure.as_ref().map(|f| format!("iteration {}: {}", f.iteration, f.reason)).unwrap_or_default(),
+        failure: log
+            .failure
+            .as_ref()
+            .map(|f| format!("iteration {}: {}", f.iteration, f.reason))
+            .unwrap_or_default(),
         ego_distance_m: dist(&mut log.steps.iter().map(|st| st.ego.pose.point())),
         expert_distance_m: dist(&mut expert.iter().copied()),
         final_displacement_m: final_disp,
-        mean_speed_mps: if n > 0 { log.steps.iter().map(|st| st.ego.vx).sum::<f64>() / n as f64 } else { 0.0 },
+        mean_speed_mps: if n > 0 {
+            log.steps.iter().map(|st| st.ego.vx).sum::<f64>() / n as f64
+        } else {
+            0.0
+        },
     }
 }
 
 /// Simulates `scenarios` with `planner` and writes SimLogs plus `summary.csv` under `out`.
-pub fn simulate_to(scenarios: &[Scenario], planner_name: &str, mode: Mode, out: &Path, batch: usize) -> Result<Vec<SummaryRow>> {
-    let mut planner = soe_planners::by_name(planner_name).with_context(|| format!("unknown planner '{planner_name}' (log, idm, pdm)"))?;
+pub fn simulate_to(
+    scenarios: &[Scenario],
+    planner_name: &str,
+    mode: Mode,
+    out: &Path,
+    batch: usize,
+) -> Result<Vec<SummaryRow>> {
+    let mut planner = soe_planners::by_name(planner_name)
+        .with_context(|| format!("unknown planner '{planner_name}' (log, idm, pdm)"))?;
     let cfg = SimConfig::nuplan(mode.agent_mode());
     let maps: Vec<MapIndex> = {
         use rayon::prelude::*;
         scenarios.par_iter().map(|s| MapIndex::new(&s.map)).collect()
     };
     let bar = ProgressBar::new(scenarios.len() as u64);
-    bar.set_style(ProgressStyle::with_template("{prefix} [{bar:30}] {pos}/{len} {elapsed}").unwrap_or_else(|_| ProgressStyle::default_bar()));
+    bar.set_style(
+        ProgressStyle::with_template("{prefix} [{bar:30}] {pos}/{len} {elapsed}")
+            .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
     bar.set_prefix(format!("sim {planner_name}/{}", mode.agent_mode().short()));
     let mut rows = Vec::new();
     std::fs::create_dir_all(out).with_context(|| format!("{}: cannot create", out.display()))?;
     for (chunk, maps) in scenarios.chunks(batch.max(1)).zip(maps.chunks(batch.max(1))) {
-        let eps: Vec<Episode<'_>> = chunk.iter().zip(maps).map(|(scenario, map)| Episode { scenario, map }).collect();
+        let eps: Vec<Episode<'_>> =
+            chunk.iter().zip(maps).map(|(scenario, map)| Episode { scenario, map }).collect();
         let logs = simulate_batch(&eps, planner.as_mut(), &cfg);
         for (s, log) in chunk.iter().zip(&logs) {
-            let file = out.join(format!("{}.{}.{}.simlog.ron", s.id, planner_name, mode.agent_mode().short()));
+            let file = out.join(format!(
+                "{}.{}.{}.simlog.ron",
+                s.id,
+                planner_name,
+                mode.agent_mode().short()
+            ));
             io::save_simlog(log, &file)?;
             rows.push(summarize(s, log));
         }
@@ -130,7 +155,8 @@ pub fn simulate_to(scenarios: &[Scenario], planner_name: &str, mode: Mode, out: 
         w.serialize(r)?;
     }
     let bytes = w.into_inner().context("csv buffer")?;
-    io::write_atomic(&out.join("summary.csv"), &bytes).with_context(|| format!("{}: cannot write summary.csv", out.display()))?;
+    io::write_atomic(&out.join("summary.csv"), &bytes)
+        .with_context(|| format!("{}: cannot write summary.csv", out.display()))?;
     Ok(rows)
 }
 
@@ -138,7 +164,14 @@ pub fn run(a: &SimArgs) -> Result<()> {
     let scenarios = load_scenarios(&a.scenarios)?;
     let rows = simulate_to(&scenarios, &a.planner, a.mode, &a.out, a.batch)?;
     let failed = rows.iter().filter(|r| r.failed).count();
-    println!("{} scenarios simulated with {} ({:?}); {} failed; SimLogs and summary.csv in {}", rows.len(), a.planner, a.mode, failed, a.out.display());
+    println!(
+        "{} scenarios simulated with {} ({:?}); {} failed; SimLogs and summary.csv in {}",
+        rows.len(),
+        a.planner,
+        a.mode,
+        failed,
+        a.out.display()
+    );
     for r in rows.iter().filter(|r| r.failed) {
         println!("  FAILED {}: {}", r.scenario, r.failure);
     }

@@ -5,7 +5,9 @@
 use crate::lead::{Lead, find_lead};
 use crate::route_path::RoutePath;
 use rayon::prelude::*;
-use soe_scenario::{EgoState, LaneId, LightStatus, MapIndex, ObservedAgent, Trajectory, TrajectoryPoint};
+use soe_scenario::{
+    EgoState, LaneId, LightStatus, MapIndex, ObservedAgent, Trajectory, TrajectoryPoint,
+};
 use soe_sim::vehicle::VehicleParameters;
 use soe_sim::{Planner, PlannerError, PlannerInitialization, PlannerInput};
 
@@ -29,14 +31,23 @@ pub struct IdmConfig {
 impl IdmConfig {
     /// nuPlan's `idm_planner.yaml` values.
     pub const fn nuplan() -> Self {
-        Self { target_velocity: 10.0, min_gap: 1.0, headway_time: 1.5, accel_max: 1.0, decel_max: 3.0, exponent: 4.0 }
+        Self {
+            target_velocity: 10.0,
+            min_gap: 1.0,
+            headway_time: 1.5,
+            accel_max: 1.0,
+            decel_max: 3.0,
+            exponent: 4.0,
+        }
     }
     /// IDM acceleration, clipped to [-decel_max, accel_max].
     pub fn acceleration(&self, v: f64, v0: f64, lead: Option<Lead>) -> f64 {
         let free = if v0 > 0.0 { (v / v0).max(0.0).powf(self.exponent) } else { 1.0 };
         let interaction = match lead {
             Some(l) => {
-                let s_star = self.min_gap + v * self.headway_time + v * (v - l.speed) / (2.0 * (self.accel_max * self.decel_max).sqrt());
+                let s_star = self.min_gap
+                    + v * self.headway_time
+                    + v * (v - l.speed) / (2.0 * (self.accel_max * self.decel_max).sqrt());
                 (s_star.max(0.0) / l.gap.max(0.1)).powi(2)
             }
             None => 0.0,
@@ -78,14 +89,25 @@ pub fn unroll_idm(
             l.gap = (l.gap + l.speed * dt - ds).max(0.0);
         }
         v = (v + a * dt).max(0.0);
-        points.push(TrajectoryPoint { timestamp_us: ego.timestamp_us + k as i64 * 100_000, pose: path.pose_at(s) });
+        points.push(TrajectoryPoint {
+            timestamp_us: ego.timestamp_us + k as i64 * 100_000,
+            pose: path.pose_at(s),
+        });
         speeds.push(v);
     }
     (Trajectory { points }, speeds)
 }
 
 /// Looks for the lead over the distance the ego can cover in 8 s, plus a margin.
-pub fn lead_for(path: &RoutePath, map: &MapIndex, agents: &[ObservedAgent], lights: &[(LaneId, LightStatus)], ego: &EgoState, vehicle: &VehicleParameters, horizon: f64) -> Option<Lead> {
+pub fn lead_for(
+    path: &RoutePath,
+    map: &MapIndex,
+    agents: &[ObservedAgent],
+    lights: &[(LaneId, LightStatus)],
+    ego: &EgoState,
+    vehicle: &VehicleParameters,
+    horizon: f64,
+) -> Option<Lead> {
     let s = path.project(ego.pose.point()).s;
     find_lead(path, map, agents, lights, s, vehicle.front_length, vehicle.width / 2.0, horizon)
 }
@@ -101,7 +123,11 @@ pub struct IdmPlanner {
 
 impl Default for IdmPlanner {
     fn default() -> Self {
-        Self { config: IdmConfig::nuplan(), vehicle: VehicleParameters::pacifica(), paths: Vec::new() }
+        Self {
+            config: IdmConfig::nuplan(),
+            vehicle: VehicleParameters::pacifica(),
+            paths: Vec::new(),
+        }
     }
 }
 
@@ -116,7 +142,11 @@ impl Planner for IdmPlanner {
         inits
             .iter()
             .map(|init| {
-                let ego = init.scenario.ego.get(init.scenario.t0_index).ok_or_else(|| PlannerError::new("no ego state at t0"))?;
+                let ego = init
+                    .scenario
+                    .ego
+                    .get(init.scenario.t0_index)
+                    .ok_or_else(|| PlannerError::new("no ego state at t0"))?;
                 let path = RoutePath::for_route(init.map, init.route_roadblocks, ego.pose)
                     .ok_or_else(|| PlannerError::new("no lane near the ego to follow"))?;
                 self.paths[init.slot] = Some(path);
@@ -132,11 +162,33 @@ impl Planner for IdmPlanner {
         inputs
             .par_iter()
             .map(|inp| {
-                let path = paths.get(inp.slot).and_then(|p| p.as_ref()).ok_or_else(|| PlannerError::new("slot not initialised"))?;
-                let cur = inp.history.current().ok_or_else(|| PlannerError::new("empty history"))?;
+                let path = paths
+                    .get(inp.slot)
+                    .and_then(|p| p.as_ref())
+                    .ok_or_else(|| PlannerError::new("slot not initialised"))?;
+                let cur =
+                    inp.history.current().ok_or_else(|| PlannerError::new("empty history"))?;
                 let horizon = 40.0 + cur.ego.vx.max(0.0) * 8.0;
-                let lead = lead_for(path, inp.map, &cur.agents, inp.traffic_lights, &cur.ego, &vehicle, horizon);
-                Ok(unroll_idm(&cfg, path, inp.map, &cur.ego, lead, 1.0, cfg.target_velocity, OUTPUT_STEPS).0)
+                let lead = lead_for(
+                    path,
+                    inp.map,
+                    &cur.agents,
+                    inp.traffic_lights,
+                    &cur.ego,
+                    &vehicle,
+                    horizon,
+                );
+                Ok(unroll_idm(
+                    &cfg,
+                    path,
+                    inp.map,
+                    &cur.ego,
+                    lead,
+                    1.0,
+                    cfg.target_velocity,
+                    OUTPUT_STEPS,
+                )
+                .0)
             })
             .collect()
     }

@@ -30,9 +30,14 @@ impl Planner for LogReplayPlanner {
                 let steps = (LOG_HORIZON_S * 10.0).round() as usize;
                 let mut points = Vec::with_capacity(steps + 1);
                 for k in k0..(k0 + steps + 1).min(s.ego.len()) {
-                    points.push(TrajectoryPoint { timestamp_us: s.timestamps_us[k], pose: s.ego[k].pose });
+                    points.push(TrajectoryPoint {
+                        timestamp_us: s.timestamps_us[k],
+                        pose: s.ego[k].pose,
+                    });
                 }
-                let (Some(last), Some(e)) = (points.last().copied(), s.ego.get((k0 + steps).min(s.ego.len() - 1))) else {
+                let (Some(last), Some(e)) =
+                    (points.last().copied(), s.ego.get((k0 + steps).min(s.ego.len() - 1)))
+                else {
                     return Err(PlannerError::new(format!("no log ego state at log index {k0}")));
                 };
                 let speed = e.vx;

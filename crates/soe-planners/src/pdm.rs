@@ -41,7 +41,14 @@ impl Default for PdmConfig {
             lateral_offsets: vec![0.0, -1.0, 1.0],
             speed_fractions: vec![0.2, 0.4, 0.6, 0.8, 1.0],
             fallback_limit: 15.0,
-            idm: IdmConfig { target_velocity: 15.0, min_gap: 1.0, headway_time: 1.5, accel_max: 1.5, decel_max: 3.0, exponent: 10.0 },
+            idm: IdmConfig {
+                target_velocity: 15.0,
+                min_gap: 1.0,
+                headway_time: 1.5,
+                accel_max: 1.5,
+                decel_max: 3.0,
+                exponent: 10.0,
+            },
             proposal_steps: 40,
             brake_time_to_infraction: 2.0,
             brake_max_speed: 5.0,
@@ -81,7 +88,11 @@ fn forecast(agents: &[ObservedAgent], ego_shape: Option<&ConvexShape>, steps: us
         let per: Vec<ConvexShape> = (0..=steps)
             .filter_map(|k| {
                 let t = k as f64 * 0.1;
-                ConvexShape::oriented_box(Pose::new(a.pose.x + a.vx * t, a.pose.y + a.vy * t, a.pose.heading), a.length, a.width)
+                ConvexShape::oriented_box(
+                    Pose::new(a.pose.x + a.vx * t, a.pose.y + a.vy * t, a.pose.heading),
+                    a.length,
+                    a.width,
+                )
             })
             .collect();
         if per.len() == steps + 1 {
@@ -94,8 +105,24 @@ fn forecast(agents: &[ObservedAgent], ego_shape: Option<&ConvexShape>, steps: us
 
 fn is_behind(ego: Pose, p: soe_scenario::Point) -> bool {
     let d = p - ego.point();
-    let ang = (d.y.atan2(d.x) - ego.heading).sin().atan2((d.y.atan2(d.x) - ego.heading).cos()).abs();
+    let ang =
+        (d.y.atan2(d.x) - ego.heading).sin().atan2((d.y.atan2(d.x) - ego.heading).cos()).abs();
     ang > 150f64.to_radians()
+}
+
+/// nuPlan's drivable-area tolerance: a corner counts as off-road only when it is farther than
+/// this from every lane, connector and drivable-area polygon, m.
+pub const DRIVABLE_TOLERANCE: f64 = 0.3;
+
+fn off_road(map: &MapIndex, c: soe_scenario::Point) -> bool {
+    use soe_scenario::Layer;
+    if map.is_drivable(c) {
+        return false;
+    }
+    let near = |l: Layer| {
+        map.distance_to_layer(l, c, DRIVABLE_TOLERANCE).is_some_and(|d| d < DRIVABLE_TOLERANCE)
+    };
+    !(near(Layer::Lane) || near(Layer::LaneConnector) || near(Layer::DrivableArea))
 }
 
 /// The PDM-Closed-like planner.
@@ -122,7 +149,13 @@ impl Default for PdmClosedPlanner {
 }
 
 impl PdmClosedPlanner {
-    fn score(&self, map: &MapIndex, centre: &RoutePath, states: &[EgoState], fc: &Forecast) -> ProposalScore {
+    fn score(
+        &self,
+        map: &MapIndex,
+        centre: &RoutePath,
+        states: &[EgoState],
+        fc: &Forecast,
+    ) -> ProposalScore {
         let v = &self.vehicle;
         let mut collision_mult: f64 = 1.0;
         let mut collision_time = None;
@@ -138,7 +171,9 @@ impl PdmClosedPlanner {
                     if !shape.intersects(b) {
                         continue;
                     }
-                    if e.vx.abs() <= 0.05 || is_behind(e.pose, b.points()[0] * 0.5 + b.points()[2] * 0.5) {
+                    if e.vx.abs() <= 0.05
+                        || is_behind(e.pose, b.points()[0] * 0.5 + b.points()[2] * 0.5)
+                    {
                         continue;
                     }
                     // Agents end the score; static objects halve it (nuPlan's object group).
@@ -148,7 +183,8 @@ impl PdmClosedPlanner {
                     break;
                 }
             }
-            if k % 2 == 0 && drivable > 0.0 && v.footprint(e.pose).iter().any(|c| !map.is_drivable(*c)) {
+            if k % 2 == 0 && drivable > 0.0 && v.footprint(e.pose).iter().any(|c| off_road(map, *c))
+            {
                 drivable = 0.0;
             }
             if e.ax <= -4.05 || e.ax >= 2.40 || e.angular_velocity.abs() >= 0.95 {
@@ -159,8 +195,13 @@ impl PdmClosedPlanner {
                 for dt in [0.3, 0.6, 0.9] {
                     let kk = ((k as f64 * 0.1 + dt) / 0.1).round() as usize;
                     let moved = center.forward(e.vx * dt);
-                    let Some(b) = ConvexShape::oriented_box(moved, v.length, v.width) else { continue };
-                    if fc.boxes.iter().any(|bx| bx.get(kk).is_some_and(|o| o.intersects(&b)) && !is_behind(e.pose, bx[kk.min(bx.len() - 1)].points()[0])) {
+                    let Some(b) = ConvexShape::oriented_box(moved, v.length, v.width) else {
+                        continue;
+                    };
+                    if fc.boxes.iter().any(|bx| {
+                        bx.get(kk).is_some_and(|o| o.intersects(&b))
+                            && !is_behind(e.pose, bx[kk.min(bx.len() - 1)].points()[0])
+                    }) {
                         ttc = 0.0;
                     }
                 }
@@ -168,7 +209,13 @@ impl PdmClosedPlanner {
         }
         let s0 = centre.project(states[0].pose.point()).s;
         let s1 = centre.project(states[states.len() - 1].pose.point()).s;
-        ProposalScore { multiplier: collision_mult * drivable, progress: s1 - s0, ttc, comfort, collision_time }
+        ProposalScore {
+            multiplier: collision_mult * drivable,
+            progress: s1 - s0,
+            ttc,
+            comfort,
+            collision_time,
+        }
     }
 
     fn execute(&self, ego: &EgoState, traj: &Trajectory, steps: usize) -> Option<Vec<EgoState>> {
@@ -196,13 +243,20 @@ impl PdmClosedPlanner {
             let a = (10.0 * (0.0 - v)).clamp(-4.05, 2.40);
             p = p.forward(v * 0.1);
             v = (v + a * 0.1).max(0.0);
-            points.push(TrajectoryPoint { timestamp_us: ego.timestamp_us + k as i64 * 100_000, pose: p });
+            points.push(TrajectoryPoint {
+                timestamp_us: ego.timestamp_us + k as i64 * 100_000,
+                pose: p,
+            });
         }
         Trajectory { points }
     }
 
     fn plan_one(&self, inp: &PlannerInput<'_>) -> Result<Trajectory, PlannerError> {
-        let paths = self.paths.get(inp.slot).filter(|p| !p.is_empty()).ok_or_else(|| PlannerError::new("slot not initialised"))?;
+        let paths = self
+            .paths
+            .get(inp.slot)
+            .filter(|p| !p.is_empty())
+            .ok_or_else(|| PlannerError::new("slot not initialised"))?;
         let cur = inp.history.current().ok_or_else(|| PlannerError::new("empty history"))?;
         let ego = cur.ego;
         let cfg = &self.config;
@@ -214,29 +268,64 @@ impl PdmClosedPlanner {
         let mut scored = Vec::new();
         for (pi, path) in paths.iter().enumerate() {
             let s_now = path.project(ego.pose.point()).s;
-            let limit = inp.map.segments[path.segment_at(s_now)].speed_limit.unwrap_or(cfg.fallback_limit);
+            let limit =
+                inp.map.segments[path.segment_at(s_now)].speed_limit.unwrap_or(cfg.fallback_limit);
             let horizon = 20.0 + limit * max_frac * 8.0;
-            let lead = lead_for(path, inp.map, &cur.agents, inp.traffic_lights, &ego, &self.vehicle, horizon);
+            let lead = lead_for(
+                path,
+                inp.map,
+                &cur.agents,
+                inp.traffic_lights,
+                &ego,
+                &self.vehicle,
+                horizon,
+            );
             for &frac in &cfg.speed_fractions {
-                let (traj, _) = unroll_idm(&cfg.idm, path, inp.map, &ego, lead, frac, cfg.fallback_limit, cfg.proposal_steps);
+                let (traj, _) = unroll_idm(
+                    &cfg.idm,
+                    path,
+                    inp.map,
+                    &ego,
+                    lead,
+                    frac,
+                    cfg.fallback_limit,
+                    cfg.proposal_steps,
+                );
                 let Some(states) = self.execute(&ego, &traj, cfg.proposal_steps) else { continue };
                 scored.push((pi, frac, lead, self.score(inp.map, centre, &states, &fc)));
             }
         }
-        let max_progress = scored.iter().filter(|s| s.3.multiplier > 0.0).map(|s| s.3.progress).fold(0.0, f64::max);
+        let max_progress = scored
+            .iter()
+            .filter(|s| s.3.multiplier > 0.0)
+            .map(|s| s.3.progress)
+            .fold(0.0, f64::max);
         for (pi, frac, _, sc) in &scored {
-            let progress = if max_progress < 0.1 { 1.0 } else { (sc.progress / max_progress).clamp(0.0, 1.0) };
+            let progress =
+                if max_progress < 0.1 { 1.0 } else { (sc.progress / max_progress).clamp(0.0, 1.0) };
             let total = sc.multiplier * (5.0 * progress + 5.0 * sc.ttc + 2.0 * sc.comfort) / 12.0;
             if best.as_ref().is_none_or(|b| total > b.0) {
                 best = Some((total, *pi, *frac, *sc));
             }
         }
         let Some((_, pi, frac, sc)) = best else { return Ok(self.brake(&ego)) };
-        if sc.collision_time.is_some_and(|t| t <= cfg.brake_time_to_infraction) && ego.vx <= cfg.brake_max_speed {
+        if sc.collision_time.is_some_and(|t| t <= cfg.brake_time_to_infraction)
+            && ego.vx <= cfg.brake_max_speed
+        {
             return Ok(self.brake(&ego));
         }
         let lead = scored.iter().find(|s| s.0 == pi).and_then(|s| s.2);
-        Ok(unroll_idm(&cfg.idm, &paths[pi], inp.map, &ego, lead, frac, cfg.fallback_limit, OUTPUT_STEPS).0)
+        Ok(unroll_idm(
+            &cfg.idm,
+            &paths[pi],
+            inp.map,
+            &ego,
+            lead,
+            frac,
+            cfg.fallback_limit,
+            OUTPUT_STEPS,
+        )
+        .0)
     }
 }
 
@@ -251,10 +340,19 @@ impl Planner for PdmClosedPlanner {
         inits
             .iter()
             .map(|init| {
-                let ego = init.scenario.ego.get(init.scenario.t0_index).ok_or_else(|| PlannerError::new("no ego state at t0"))?;
+                let ego = init
+                    .scenario
+                    .ego
+                    .get(init.scenario.t0_index)
+                    .ok_or_else(|| PlannerError::new("no ego state at t0"))?;
                 let centre = RoutePath::for_route(init.map, init.route_roadblocks, ego.pose)
                     .ok_or_else(|| PlannerError::new("no lane near the ego to follow"))?;
-                let paths = self.config.lateral_offsets.iter().map(|&d| if d == 0.0 { centre.clone() } else { centre.offset(d) }).collect();
+                let paths = self
+                    .config
+                    .lateral_offsets
+                    .iter()
+                    .map(|&d| if d == 0.0 { centre.clone() } else { centre.offset(d) })
+                    .collect();
                 self.paths[init.slot] = paths;
                 Ok(())
             })

@@ -2,7 +2,9 @@
 //! lanes from the ego's starting lane, found by a breadth-first search over lane successors
 //! restricted to the route's roadblocks in order, then extended past the route's end.
 
-use soe_scenario::geometry::{Point, Pose, Projection, cumulative_lengths, interpolate_polyline, project_on_polyline};
+use soe_scenario::geometry::{
+    Point, Pose, Projection, cumulative_lengths, interpolate_polyline, project_on_polyline,
+};
 use soe_scenario::{Layer, MapIndex, RoadblockId, SegIdx, angle_diff};
 use std::collections::{HashMap, VecDeque};
 
@@ -26,7 +28,8 @@ impl RoutePath {
         let mut pts: Vec<Point> = Vec::new();
         let mut lanes = Vec::new();
         for &s in segs {
-            let start = if pts.is_empty() { 0.0 } else { *cumulative_lengths(&pts).last().unwrap_or(&0.0) };
+            let start =
+                if pts.is_empty() { 0.0 } else { *cumulative_lengths(&pts).last().unwrap_or(&0.0) };
             lanes.push((start, s));
             for p in &map.segments[s].centerline {
                 if pts.last().is_none_or(|q| q.distance(*p) > 1e-6) {
@@ -43,19 +46,23 @@ impl RoutePath {
 
     /// The route path for an ego at `ego` (rear axle) on the given route.
     pub fn for_route(map: &MapIndex, route: &[RoadblockId], ego: Pose) -> Option<Self> {
-        let order: HashMap<RoadblockId, usize> = route.iter().enumerate().map(|(i, r)| (*r, i)).collect();
+        let order: HashMap<RoadblockId, usize> =
+            route.iter().enumerate().map(|(i, r)| (*r, i)).collect();
         let start = starting_segment(map, &order, ego)?;
         let mut segs = search_route(map, &order, start);
         // Extend past the route with the straightest successors.
         let mut total: f64 = segs.iter().map(|&s| map.segments[s].length()).sum();
         while total < MIN_PATH_LENGTH && segs.len() < 200 {
             let Some(&last) = segs.last() else { break };
-            let next = map.segments[last]
-                .successors
-                .iter()
-                .copied()
-                .filter(|s| !segs.contains(s))
-                .min_by(|a, b| map.segments[*a].curvature_at(0.0).abs().total_cmp(&map.segments[*b].curvature_at(0.0).abs()));
+            let next =
+                map.segments[last].successors.iter().copied().filter(|s| !segs.contains(s)).min_by(
+                    |a, b| {
+                        map.segments[*a]
+                            .curvature_at(0.0)
+                            .abs()
+                            .total_cmp(&map.segments[*b].curvature_at(0.0).abs())
+                    },
+                );
             let Some(n) = next else { break };
             total += map.segments[n].length();
             segs.push(n);
@@ -101,30 +108,48 @@ impl RoutePath {
         let n = self.pts.len();
         let pts: Vec<Point> = (0..n)
             .map(|i| {
-                let dir = if i + 1 < n { self.pts[i + 1] - self.pts[i] } else { self.pts[i] - self.pts[i - 1] };
+                let dir = if i + 1 < n {
+                    self.pts[i + 1] - self.pts[i]
+                } else {
+                    self.pts[i] - self.pts[i - 1]
+                };
                 self.pts[i] + dir.normalize_or_zero().perp() * d
             })
             .collect();
         let cum = cumulative_lengths(&pts);
-        let scale = if self.length() > 0.0 { cum.last().copied().unwrap_or(0.0) / self.length() } else { 1.0 };
+        let scale = if self.length() > 0.0 {
+            cum.last().copied().unwrap_or(0.0) / self.length()
+        } else {
+            1.0
+        };
         Self { pts, cum, lanes: self.lanes.iter().map(|(s, l)| (s * scale, *l)).collect() }
     }
 }
 
 /// The on-route lane containing the rear axle with the smallest heading error; else any lane
 /// containing it; else the nearest on-route lane; else the nearest lane.
-fn starting_segment(map: &MapIndex, order: &HashMap<RoadblockId, usize>, ego: Pose) -> Option<SegIdx> {
+fn starting_segment(
+    map: &MapIndex,
+    order: &HashMap<RoadblockId, usize>,
+    ego: Pose,
+) -> Option<SegIdx> {
     let p = ego.point();
-    let heading_err = |s: SegIdx| angle_diff(map.segments[s].nearest_pose(p).heading, ego.heading).abs();
+    let heading_err =
+        |s: SegIdx| angle_diff(map.segments[s].nearest_pose(p).heading, ego.heading).abs();
     let mut containing = map.containing(Layer::Lane, p);
     containing.extend(map.containing(Layer::LaneConnector, p));
-    let best = |cands: &mut dyn Iterator<Item = SegIdx>| cands.min_by(|a, b| heading_err(*a).total_cmp(&heading_err(*b)));
+    let best = |cands: &mut dyn Iterator<Item = SegIdx>| {
+        cands.min_by(|a, b| heading_err(*a).total_cmp(&heading_err(*b)))
+    };
     let on_route = |s: &SegIdx| order.contains_key(&map.segments[*s].roadblock);
     best(&mut containing.iter().copied().filter(on_route))
         .or_else(|| best(&mut containing.iter().copied().filter(|s| heading_err(*s) < 1.0)))
         .or_else(|| {
             let near = map.nearest_segments(p, 16);
-            near.iter().map(|(s, _)| *s).find(|s| on_route(s) && heading_err(*s) < 1.5).or(near.first().map(|(s, _)| *s))
+            near.iter()
+                .map(|(s, _)| *s)
+                .find(|s| on_route(s) && heading_err(*s) < 1.5)
+                .or(near.first().map(|(s, _)| *s))
         })
 }
 

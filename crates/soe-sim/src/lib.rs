@@ -4,14 +4,14 @@
 //! batch runner that calls a planner once per step for many scenarios.
 #![deny(missing_docs)]
 
-pub mod controller;
-pub mod trajectory;
-pub mod vehicle;
 pub mod agents;
+pub mod controller;
 pub mod history;
 pub mod perfect_tracking;
 pub mod planner;
 pub mod runner;
+pub mod trajectory;
+pub mod vehicle;
 
 pub use history::{HISTORY_BUFFER_SIZE, HistoryBuffer, HistorySample};
 pub use planner::{Planner, PlannerError, PlannerInitialization, PlannerInput};

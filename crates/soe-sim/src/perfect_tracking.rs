@@ -17,7 +17,11 @@ pub enum PerfectTrackingError {
 
 /// The next ego state: the planned pose at `next_us`; velocity, acceleration and yaw rate by
 /// finite differences (our trajectories carry poses only).
-pub fn perfect_tracking_step(state: &EgoState, traj: &Trajectory, next_us: i64) -> Result<EgoState, PerfectTrackingError> {
+pub fn perfect_tracking_step(
+    state: &EgoState,
+    traj: &Trajectory,
+    next_us: i64,
+) -> Result<EgoState, PerfectTrackingError> {
     let pose = pose_at(traj, next_us).ok_or(PerfectTrackingError::NotCovered(next_us))?;
     let dt = (next_us - state.timestamp_us) as f64 * 1e-6;
     let d = pose.point() - state.pose.point();

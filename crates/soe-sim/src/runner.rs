@@ -14,8 +14,8 @@ use crate::trajectory::validate_trajectory;
 use crate::vehicle::VehicleParameters;
 use rayon::prelude::*;
 use soe_scenario::{
-    AgentMode, EgoState, FORMAT_VERSION, MapIndex, ObservedAgent, Scenario, SimFailure, SimLog, SimStep,
-    Trajectory,
+    AgentMode, EgoState, FORMAT_VERSION, MapIndex, ObservedAgent, Scenario, SimFailure, SimLog,
+    SimStep, Trajectory,
 };
 use std::panic::{AssertUnwindSafe, catch_unwind};
 
@@ -44,10 +44,17 @@ pub enum EgoController {
 
 impl EgoController {
     /// The next ego state at `next_us`.
-    pub fn step(&self, state: &EgoState, traj: &Trajectory, next_us: i64) -> Result<EgoState, String> {
+    pub fn step(
+        &self,
+        state: &EgoState,
+        traj: &Trajectory,
+        next_us: i64,
+    ) -> Result<EgoState, String> {
         match self {
             Self::TwoStage(c) => c.step(state, traj, next_us).map_err(|e| e.to_string()),
-            Self::PerfectTracking => perfect_tracking_step(state, traj, next_us).map_err(|e| e.to_string()),
+            Self::PerfectTracking => {
+                perfect_tracking_step(state, traj, next_us).map_err(|e| e.to_string())
+            }
         }
     }
 }
@@ -55,7 +62,12 @@ impl EgoController {
 impl SimConfig {
     /// nuPlan's closed-loop settings for `mode`.
     pub fn nuplan(mode: AgentMode) -> Self {
-        Self { mode, min_horizon_s: 8.0, vehicle: VehicleParameters::pacifica(), controller: EgoController::TwoStage(TwoStageController::nuplan()) }
+        Self {
+            mode,
+            min_horizon_s: 8.0,
+            vehicle: VehicleParameters::pacifica(),
+            controller: EgoController::TwoStage(TwoStageController::nuplan()),
+        }
     }
 }
 
@@ -123,7 +135,10 @@ impl<'a> Run<'a> {
             None => run.fail(0, "scenario has no ego state at t0".into()),
         }
         if run.iterations < 2 {
-            run.fail(0, format!("scenario has {} iterations; at least 2 are needed", run.iterations));
+            run.fail(
+                0,
+                format!("scenario has {} iterations; at least 2 are needed", run.iterations),
+            );
         }
         run
     }
@@ -138,7 +153,13 @@ impl<'a> Run<'a> {
         !self.done && it + 1 < self.iterations
     }
 
-    fn advance(&mut self, it: usize, result: Result<Trajectory, PlannerError>, expert: Option<u8>, cfg: &SimConfig) {
+    fn advance(
+        &mut self,
+        it: usize,
+        result: Result<Trajectory, PlannerError>,
+        expert: Option<u8>,
+        cfg: &SimConfig,
+    ) {
         let s = self.ep.scenario;
         let k = s.log_index(it);
         let traj = match result {
@@ -202,20 +223,29 @@ fn panic_message(p: &(dyn std::any::Any + Send)) -> String {
 
 /// Calls the planner for a batch; a panic is retried input by input so that only the
 /// scenarios whose planning panics fail.
-fn call_planner(planner: &mut dyn Planner, inputs: &[PlannerInput<'_>]) -> Vec<Result<Trajectory, PlannerError>> {
+fn call_planner(
+    planner: &mut dyn Planner,
+    inputs: &[PlannerInput<'_>],
+) -> Vec<Result<Trajectory, PlannerError>> {
     match catch_unwind(AssertUnwindSafe(|| planner.plan(inputs))) {
         Ok(v) if v.len() == inputs.len() => v,
         Ok(v) => {
             let msg = format!("planner returned {} results for {} inputs", v.len(), inputs.len());
             inputs.iter().map(|_| Err(PlannerError::new(msg.clone()))).collect()
         }
-        Err(p) if inputs.len() == 1 => vec![Err(PlannerError::new(format!("planner panicked: {}", panic_message(&*p))))],
+        Err(p) if inputs.len() == 1 => {
+            vec![Err(PlannerError::new(format!("planner panicked: {}", panic_message(&*p))))]
+        }
         Err(_) => inputs
             .iter()
-            .map(|inp| match catch_unwind(AssertUnwindSafe(|| planner.plan(std::slice::from_ref(inp)))) {
-                Ok(mut v) if v.len() == 1 => v.remove(0),
-                Ok(_) => Err(PlannerError::new("planner returned a wrong number of results")),
-                Err(p) => Err(PlannerError::new(format!("planner panicked: {}", panic_message(&*p)))),
+            .map(|inp| {
+                match catch_unwind(AssertUnwindSafe(|| planner.plan(std::slice::from_ref(inp)))) {
+                    Ok(mut v) if v.len() == 1 => v.remove(0),
+                    Ok(_) => Err(PlannerError::new("planner returned a wrong number of results")),
+                    Err(p) => {
+                        Err(PlannerError::new(format!("planner panicked: {}", panic_message(&*p))))
+                    }
+                }
             })
             .collect(),
     }
@@ -223,7 +253,11 @@ fn call_planner(planner: &mut dyn Planner, inputs: &[PlannerInput<'_>]) -> Vec<R
 
 /// Simulates every episode closed loop with one planner, in lockstep. Returns one SimLog per
 /// episode, in order. Never fails as a whole: a failing scenario carries its `failure`.
-pub fn simulate_batch(episodes: &[Episode<'_>], planner: &mut dyn Planner, cfg: &SimConfig) -> Vec<SimLog> {
+pub fn simulate_batch(
+    episodes: &[Episode<'_>],
+    planner: &mut dyn Planner,
+    cfg: &SimConfig,
+) -> Vec<SimLog> {
     let mut runs: Vec<Run<'_>> = episodes.par_iter().map(|ep| Run::new(*ep, cfg)).collect();
     let inits: Vec<PlannerInitialization<'_>> = runs
         .iter()
@@ -238,8 +272,14 @@ pub fn simulate_batch(episodes: &[Episode<'_>], planner: &mut dyn Planner, cfg: 
         .collect();
     let init_results = match catch_unwind(AssertUnwindSafe(|| planner.initialize(&inits))) {
         Ok(v) if v.len() == inits.len() => v,
-        Ok(_) => inits.iter().map(|_| Err(PlannerError::new("initialize returned a wrong number of results"))).collect(),
-        Err(p) => inits.iter().map(|_| Err(PlannerError::new(format!("initialize panicked: {}", panic_message(&*p))))).collect(),
+        Ok(_) => inits
+            .iter()
+            .map(|_| Err(PlannerError::new("initialize returned a wrong number of results")))
+            .collect(),
+        Err(p) => inits
+            .iter()
+            .map(|_| Err(PlannerError::new(format!("initialize panicked: {}", panic_message(&*p)))))
+            .collect(),
     };
     drop(inits);
     for (run, res) in runs.iter_mut().zip(init_results) {
@@ -253,9 +293,13 @@ pub fn simulate_batch(episodes: &[Episode<'_>], planner: &mut dyn Planner, cfg: 
         if active.is_empty() {
             break;
         }
-        let mut results: Vec<Option<Result<Trajectory, PlannerError>>> = (0..runs.len()).map(|_| None).collect();
+        let mut results: Vec<Option<Result<Trajectory, PlannerError>>> =
+            (0..runs.len()).map(|_| None).collect();
         {
-            let lights: Vec<_> = active.iter().map(|&i| runs[i].ep.scenario.lights_at(runs[i].ep.scenario.log_index(it))).collect();
+            let lights: Vec<_> = active
+                .iter()
+                .map(|&i| runs[i].ep.scenario.lights_at(runs[i].ep.scenario.log_index(it)))
+                .collect();
             let inputs: Vec<PlannerInput<'_>> = active
                 .iter()
                 .zip(&lights)

@@ -7,7 +7,9 @@
 use crate::vehicle::VehicleParameters;
 use soe_scenario::geometry::{Point, Pose, cumulative_lengths, interpolate_polyline};
 use soe_scenario::shapes::{CompoundShape, ConvexShape, Corridor, buffered_polyline};
-use soe_scenario::{AgentType, EgoState, Layer, LightStatus, MapIndex, ObservedAgent, Scenario, SegIdx};
+use soe_scenario::{
+    AgentType, EgoState, Layer, LightStatus, MapIndex, ObservedAgent, Scenario, SegIdx,
+};
 use std::collections::{HashMap, VecDeque};
 
 /// The devkit's `idm_agents_observation.yaml` constants.
@@ -54,13 +56,21 @@ impl IdmParameters {
             + v * self.headway_time
             + v * (v - v_lead) / (2.0 * (self.accel_max * self.decel_max).sqrt());
         let free = if v0 > 0.0 { (v / v0).powf(self.exponent) } else { 1.0 };
-        (self.accel_max * (1.0 - free - (s_star / s).powi(2))).clamp(-self.decel_max, self.accel_max)
+        (self.accel_max * (1.0 - free - (s_star / s).powi(2)))
+            .clamp(-self.decel_max, self.accel_max)
     }
 }
 
 /// The types replayed from the log in reactive mode (`open_loop_detections_types`).
 pub fn is_open_loop_type(t: AgentType) -> bool {
-    matches!(t, AgentType::Pedestrian | AgentType::Barrier | AgentType::CzoneSign | AgentType::TrafficCone | AgentType::GenericObject)
+    matches!(
+        t,
+        AgentType::Pedestrian
+            | AgentType::Barrier
+            | AgentType::CzoneSign
+            | AgentType::TrafficCone
+            | AgentType::GenericObject
+    )
 }
 
 /// An arc-length parameterised polyline.
@@ -164,7 +174,12 @@ enum Occupant {
 
 impl IdmAgents {
     /// Builds the agents at iteration 0 (`build_idm_agents_on_map_rails`).
-    pub fn build(scenario: &Scenario, map: &MapIndex, vehicle: &VehicleParameters, params: IdmParameters) -> Self {
+    pub fn build(
+        scenario: &Scenario,
+        map: &MapIndex,
+        vehicle: &VehicleParameters,
+        params: IdmParameters,
+    ) -> Self {
         let k0 = scenario.t0_index;
         let mut out = Self { params, agents: Vec::new(), vehicle: *vehicle, iteration: 0 };
         let Some(ego0) = scenario.ego.get(k0) else { return out };
@@ -193,7 +208,9 @@ impl IdmAgents {
             let Some((seg_idx, _)) = best else { continue };
             let seg = &map.segments[seg_idx];
             let snapped = seg.nearest_pose(p);
-            let Some(shape) = ConvexShape::oriented_box(snapped, track.length, track.width) else { continue };
+            let Some(shape) = ConvexShape::oriented_box(snapped, track.length, track.width) else {
+                continue;
+            };
             let overlaps = ego_shape.as_ref().is_some_and(|e| e.intersects(&shape))
                 || open_loop.iter().any(|o| o.intersects(&shape))
                 || accepted.iter().any(|o| o.intersects(&shape));
@@ -202,7 +219,8 @@ impl IdmAgents {
             }
             let speed = st.vx.hypot(st.vy);
             let velocity = if speed.is_nan() { ego0.speed() } else { speed };
-            let target_velocity = seg.speed_limit.filter(|v| *v > 0.0).unwrap_or(params.target_velocity);
+            let target_velocity =
+                seg.speed_limit.filter(|v| *v > 0.0).unwrap_or(params.target_velocity);
             let path = RailPath::new(seg.centerline.clone());
             let progress = seg.project(p).s;
             accepted.push(shape.clone());
@@ -244,7 +262,10 @@ impl IdmAgents {
     }
 
     fn open_loop_at(&self, scenario: &Scenario, k: usize) -> Vec<ObservedAgent> {
-        crate::agents::log_observation(scenario, k).into_iter().filter(|o| is_open_loop_type(o.agent_type)).collect()
+        crate::agents::log_observation(scenario, k)
+            .into_iter()
+            .filter(|o| is_open_loop_type(o.agent_type))
+            .collect()
     }
 
     fn light(lights: &HashMap<u32, LightStatus>, id: u32) -> LightStatus {
@@ -262,7 +283,11 @@ impl IdmAgents {
                 .filter(|&s| {
                     let seg = &map.segments[s];
                     let st = Self::light(lights, seg.id);
-                    if seg.has_traffic_light { st == LightStatus::Green } else { st != LightStatus::Red }
+                    if seg.has_traffic_light {
+                        st == LightStatus::Green
+                    } else {
+                        st != LightStatus::Red
+                    }
                 })
                 .map(|s| (s, map.segments[s].curvature_at(0.0).abs()))
                 .min_by(|x, y| x.1.total_cmp(&y.1));
@@ -281,13 +306,19 @@ impl IdmAgents {
     /// Propagates every agent from iteration `i` to `i + 1` against the ego at `i`.
     pub fn step(&mut self, scenario: &Scenario, map: &MapIndex, i: usize, ego: &EgoState) {
         let k = scenario.log_index(i + 1);
-        let (Some(t1), Some(t0)) = (scenario.timestamps_us.get(k), scenario.timestamps_us.get(k - 1)) else { return };
+        let (Some(t1), Some(t0)) =
+            (scenario.timestamps_us.get(k), scenario.timestamps_us.get(k - 1))
+        else {
+            return;
+        };
         let dt = (t1 - t0) as f64 * 1e-6;
         let lights: HashMap<u32, LightStatus> = scenario.lights_at(k).into_iter().collect();
         let p = self.params;
         let ego_center = self.vehicle.center_pose(ego.pose);
         // Occupancy: ego footprint at i, open-loop objects at i + 1, agents' stored geometry.
-        let ego_shape = CompoundShape { parts: ConvexShape::hull(&self.vehicle.footprint(ego.pose)).into_iter().collect() };
+        let ego_shape = CompoundShape {
+            parts: ConvexShape::hull(&self.vehicle.footprint(ego.pose)).into_iter().collect(),
+        };
         let open_loop: Vec<CompoundShape> = self
             .open_loop_at(scenario, k)
             .into_iter()
@@ -322,7 +353,9 @@ impl IdmAgents {
                 }
                 let v = match who {
                     Occupant::Ego => ego_speed * (ego.pose.heading - heading).cos(),
-                    Occupant::Agent(j) => agents[j].velocity * (agents[j].pose().heading - heading).cos(),
+                    Occupant::Agent(j) => {
+                        agents[j].velocity * (agents[j].pose().heading - heading).cos()
+                    }
                     Occupant::Other => 0.0,
                 };
                 lead = Some((d, v));
@@ -336,7 +369,8 @@ impl IdmAgents {
             for s in open_loop.iter().chain(stop_lines.iter()) {
                 consider(s, Occupant::Other, &self.agents);
             }
-            let end_limit = a.route.back().and_then(|&s| map.segments[s].speed_limit).filter(|v| *v > 0.0);
+            let end_limit =
+                a.route.back().and_then(|&s| map.segments[s].speed_limit).filter(|v| *v > 0.0);
             if let Some(v) = end_limit {
                 a.target_velocity = v;
             }
@@ -349,7 +383,10 @@ impl IdmAgents {
             a.velocity = (a.velocity + dt * acc).max(0.0);
             // Stored geometry: the box plus the path it will sweep over the next headway.
             let mut parts: Vec<ConvexShape> = a.box_shape().into_iter().collect();
-            let ahead = coarsen(&a.path.slice(a.progress - a.length / 2.0, a.progress + a.length / 2.0 + a.velocity * p.headway_time));
+            let ahead = coarsen(&a.path.slice(
+                a.progress - a.length / 2.0,
+                a.progress + a.length / 2.0 + a.velocity * p.headway_time,
+            ));
             parts.extend(buffered_polyline(&ahead, a.width / 2.0).parts);
             a.geometry = CompoundShape { parts };
             self.agents[idx] = a;

@@ -23,17 +23,29 @@ pub enum AgentSim {
 
 impl AgentSim {
     /// Builds the agents at iteration 0 (the log ego at t0 is used for the overlap rule).
-    pub fn new(mode: AgentMode, scenario: &Scenario, map: &MapIndex, vehicle: &VehicleParameters) -> Self {
+    pub fn new(
+        mode: AgentMode,
+        scenario: &Scenario,
+        map: &MapIndex,
+        vehicle: &VehicleParameters,
+    ) -> Self {
         match mode {
             AgentMode::NonReactive => Self::LogReplay { iteration: 0 },
-            AgentMode::Reactive => Self::Idm(Box::new(IdmAgents::build(scenario, map, vehicle, IdmParameters::nuplan()))),
+            AgentMode::Reactive => Self::Idm(Box::new(IdmAgents::build(
+                scenario,
+                map,
+                vehicle,
+                IdmParameters::nuplan(),
+            ))),
         }
     }
 
     /// The observation at the current iteration.
     pub fn observe(&self, scenario: &Scenario) -> Vec<ObservedAgent> {
         match self {
-            Self::LogReplay { iteration } => log_observation(scenario, scenario.log_index(*iteration)),
+            Self::LogReplay { iteration } => {
+                log_observation(scenario, scenario.log_index(*iteration))
+            }
             Self::Idm(idm) => idm.observe(scenario),
         }
     }

@@ -77,7 +77,7 @@ impl KinematicBicycle {
         let angular_acceleration = (angular_velocity - state.angular_velocity) / dt;
 
         EgoState {
-            timestamp_us: state.timestamp_us + (dt * 1e6).round() as i64,
+            timestamp_us: state.timestamp_us.saturating_add((dt * 1e6).round() as i64),
             pose: Pose::new(x, y, heading),
             vx,
             vy: 0.0,

@@ -14,6 +14,10 @@ use soe_scenario::{EgoState, Trajectory};
 
 use super::Command;
 
+/// Most resampled poses [`LqrTracker::prepare`] accepts (a 100 000-sample plan is almost
+/// 3 h at 0.1 s): a guard against a plan whose span would exhaust memory.
+pub const MAX_SAMPLES: i64 = 100_000;
+
 /// The devkit's `INITIAL_CURVATURE_PENALTY`: keeps the curvature fit well posed at rest.
 pub const INITIAL_CURVATURE_PENALTY: f64 = 1e-10;
 
@@ -124,15 +128,23 @@ impl LqrTracker {
         // The devkit truncates with int(); rounding gives the same 100000 us for 0.1 s and
         // avoids 0.29 s becoming 289999 us.
         let step_us = (self.discretization_time * 1e6).round() as i64;
-        if step_us <= 0 || end_us - start_us < step_us {
+        let span_us = end_us.saturating_sub(start_us);
+        if step_us <= 0 || span_us < step_us {
             return Err(TrackError::TooShort {
-                duration_s: (end_us - start_us) as f64 * 1e-6,
+                duration_s: span_us as f64 * 1e-6,
                 discretization_s: self.discretization_time,
             });
         }
         // arange(start, end, step) plus one sample if last + step <= end: every
         // start + k*step <= end.
-        let n = ((end_us - start_us) / step_us + 1) as usize;
+        let n = span_us / step_us + 1;
+        if n > MAX_SAMPLES {
+            return Err(TrackError::TooLong {
+                duration_s: span_us as f64 * 1e-6,
+                max_samples: MAX_SAMPLES,
+            });
+        }
+        let n = n as usize;
         let times_us: Vec<i64> = (0..n as i64).map(|k| start_us + k * step_us).collect();
         let mut poses = Vec::new();
         interp.poses_at_sorted(&times_us, &mut poses);

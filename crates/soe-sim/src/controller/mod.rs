@@ -39,6 +39,14 @@ pub enum TrackError {
         /// The tracker's discretisation time, s.
         discretization_s: f64,
     },
+    /// The trajectory spans so long that resampling it would exhaust memory.
+    #[error("trajectory spans {duration_s} s, more than {max_samples} resampled poses")]
+    TooLong {
+        /// Span of the trajectory, s.
+        duration_s: f64,
+        /// The limit, [`lqr::MAX_SAMPLES`].
+        max_samples: i64,
+    },
     /// The current time is outside the trajectory.
     #[error("trajectory [{start_us}, {end_us}] us does not cover the current time {now_us} us")]
     NotCovered {

@@ -35,9 +35,14 @@ fn follower_stops_at_min_gap_behind_stopped_ego() {
     assert_eq!(idm.agents.len(), 1);
     let a = &idm.agents[0];
     assert!(a.velocity < 0.1, "follower still moving at {} m/s", a.velocity);
-    let ego_box = ConvexShape::hull(&VehicleParameters::pacifica().footprint(s.ego[s.t0_index].pose)).unwrap();
+    let ego_box =
+        ConvexShape::hull(&VehicleParameters::pacifica().footprint(s.ego[s.t0_index].pose))
+            .unwrap();
     let gap = gap_to_box(a, &ego_box);
-    assert!((gap - 1.0).abs() <= 0.1, "stopped {gap} m behind the ego, expected the 1.0 m minimum gap");
+    assert!(
+        (gap - 1.0).abs() <= 0.1,
+        "stopped {gap} m behind the ego, expected the 1.0 m minimum gap"
+    );
 }
 
 #[test]
@@ -69,7 +74,8 @@ fn free_road_speed_approaches_the_speed_limit() {
     let agent = builder::vehicle_along(3, &lane, 30.0, 5.0, SCENARIO_ITERATIONS, 4.8, 2.0);
     let s = straight(1500.0, vec![agent], 0.0, 0.0);
     let map = MapIndex::new(&s.map);
-    let mut idm = IdmAgents::build(&s, &map, &VehicleParameters::pacifica(), IdmParameters::nuplan());
+    let mut idm =
+        IdmAgents::build(&s, &map, &VehicleParameters::pacifica(), IdmParameters::nuplan());
     let mut prev = 5.0;
     for i in 0..148 {
         // Keep the ego near the agent so the 100 m range filter does not remove it.
@@ -98,11 +104,11 @@ fn off_lane_overlapping_and_bicycle_tracks_are_dropped() {
     // At t0 (2.1 s of history at 5 m/s) track 1 is at x = 70.5 and the ego's rear axle at 20.5.
     let agents = vec![
         builder::vehicle_along(1, &lane, 60.0, 5.0, SCENARIO_ITERATIONS, 4.5, 1.9), // kept
-        at(2, AgentType::Vehicle, 72.0, 0.3),                                      // overlaps 1
-        at(3, AgentType::Vehicle, 120.0, 15.0),                                    // off the road
-        at(4, AgentType::Vehicle, 23.0, 0.0),                                      // overlaps the ego
-        at(5, AgentType::Bicycle, 150.0, 0.0),                                     // bicycle
-        at(6, AgentType::Vehicle, 200.0, 0.5),                                     // kept, snapped
+        at(2, AgentType::Vehicle, 72.0, 0.3),                                       // overlaps 1
+        at(3, AgentType::Vehicle, 120.0, 15.0),                                     // off the road
+        at(4, AgentType::Vehicle, 23.0, 0.0), // overlaps the ego
+        at(5, AgentType::Bicycle, 150.0, 0.0), // bicycle
+        at(6, AgentType::Vehicle, 200.0, 0.5), // kept, snapped
     ];
     let s = straight(400.0, agents, 10.0, 5.0);
     let map = MapIndex::new(&s.map);
@@ -128,14 +134,19 @@ fn red_light_stops_agents_and_green_releases_them() {
         s.traffic_lights[0].states[k] = LightStatus::Green;
     }
     let map = MapIndex::new(&s.map);
-    let mut idm = IdmAgents::build(&s, &map, &VehicleParameters::pacifica(), IdmParameters::nuplan());
+    let mut idm =
+        IdmAgents::build(&s, &map, &VehicleParameters::pacifica(), IdmParameters::nuplan());
     for i in 0..89 {
         let ego = s.ego[s.log_index(i)];
         idm.step(&s, &map, i, &ego);
     }
     let a = &idm.agents[0];
     let front = a.pose().x + a.length / 2.0;
-    assert!(a.velocity < 0.1 && front < stop_x - 0.5 + 1e-6 && front > stop_x - 3.0, "front at {front}, v {}", a.velocity);
+    assert!(
+        a.velocity < 0.1 && front < stop_x - 0.5 + 1e-6 && front > stop_x - 3.0,
+        "front at {front}, v {}",
+        a.velocity
+    );
     for i in 89..148 {
         let ego = s.ego[s.log_index(i)];
         idm.step(&s, &map, i, &ego);
