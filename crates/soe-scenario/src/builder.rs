@@ -6,11 +6,12 @@
 
 use crate::geometry::{Point, Pose, cumulative_lengths, interpolate_polyline};
 use crate::map::{
-    Intersection, IntersectionType, Lane, LaneConnector, Map, Roadblock, StopLine, StopLineType, TurnType,
+    Intersection, IntersectionType, Lane, LaneConnector, Map, Roadblock, StopLine, StopLineType,
+    TurnType,
 };
 use crate::scenario::{
-    AgentState, AgentTrack, AgentType, EgoState, FORMAT_VERSION, LOG_INTERVAL_US, LightStatus, Route,
-    Scenario, ScenarioType, TrafficLightSeries,
+    AgentState, AgentTrack, AgentType, EgoState, FORMAT_VERSION, LOG_INTERVAL_US, LightStatus,
+    Route, Scenario, ScenarioType, TrafficLightSeries,
 };
 use glam::DVec2;
 
@@ -50,7 +51,13 @@ pub fn reference_line(length: f64, radius: Option<f64>, spacing: f64) -> Vec<Poi
 
 /// A one-roadblock road of `num_lanes` parallel lanes (ids 1.., lane 1 rightmost) along a
 /// reference line, with neighbours, a speed limit and a drivable-area polygon.
-pub fn road_map(name: &str, reference: &[Point], num_lanes: usize, lane_width: f64, speed_limit: Option<f64>) -> Map {
+pub fn road_map(
+    name: &str,
+    reference: &[Point],
+    num_lanes: usize,
+    lane_width: f64,
+    speed_limit: Option<f64>,
+) -> Map {
     let mut lanes = Vec::new();
     for k in 0..num_lanes {
         let off = k as f64 * lane_width;
@@ -73,7 +80,13 @@ pub fn road_map(name: &str, reference: &[Point], num_lanes: usize, lane_width: f
     area.extend(left.iter().rev());
     Map {
         name: name.to_string(),
-        roadblocks: vec![Roadblock { id: 100, is_connector: false, lanes: (1..=num_lanes as u32).collect(), successors: vec![], predecessors: vec![] }],
+        roadblocks: vec![Roadblock {
+            id: 100,
+            is_connector: false,
+            lanes: (1..=num_lanes as u32).collect(),
+            successors: vec![],
+            predecessors: vec![],
+        }],
         lanes,
         drivable_area: vec![area],
         ..Map::default()
@@ -85,18 +98,47 @@ pub fn road_map(name: &str, reference: &[Point], num_lanes: usize, lane_width: f
 /// and an intersection polygon over the connector.
 pub fn signalised_road(length: f64, stop_x: f64, speed_limit: Option<f64>) -> Map {
     let w = 3.5;
-    let seg = |x0: f64, x1: f64| reference_line(x1 - x0, None, 2.0).into_iter().map(|p| p + DVec2::new(x0, 0.0)).collect::<Vec<_>>();
+    let seg = |x0: f64, x1: f64| {
+        reference_line(x1 - x0, None, 2.0)
+            .into_iter()
+            .map(|p| p + DVec2::new(x0, 0.0))
+            .collect::<Vec<_>>()
+    };
     let bounds = |c: &[Point]| (offset_polyline(c, w / 2.0), offset_polyline(c, -w / 2.0));
     let (c1, c2, c3) = (seg(0.0, stop_x), seg(stop_x, stop_x + 20.0), seg(stop_x + 20.0, length));
     let (l1, r1) = bounds(&c1);
     let (l2, r2) = bounds(&c2);
     let (l3, r3) = bounds(&c3);
-    let rect = |x0: f64, x1: f64, y0: f64, y1: f64| vec![DVec2::new(x0, y0), DVec2::new(x1, y0), DVec2::new(x1, y1), DVec2::new(x0, y1)];
+    let rect = |x0: f64, x1: f64, y0: f64, y1: f64| {
+        vec![DVec2::new(x0, y0), DVec2::new(x1, y0), DVec2::new(x1, y1), DVec2::new(x0, y1)]
+    };
     Map {
         name: "signalised_road".into(),
         lanes: vec![
-            Lane { id: 1, roadblock: 100, centerline: c1, left_boundary: l1, right_boundary: r1, speed_limit, successors: vec![2], predecessors: vec![], left_neighbor: None, right_neighbor: None },
-            Lane { id: 3, roadblock: 102, centerline: c3, left_boundary: l3, right_boundary: r3, speed_limit, successors: vec![], predecessors: vec![2], left_neighbor: None, right_neighbor: None },
+            Lane {
+                id: 1,
+                roadblock: 100,
+                centerline: c1,
+                left_boundary: l1,
+                right_boundary: r1,
+                speed_limit,
+                successors: vec![2],
+                predecessors: vec![],
+                left_neighbor: None,
+                right_neighbor: None,
+            },
+            Lane {
+                id: 3,
+                roadblock: 102,
+                centerline: c3,
+                left_boundary: l3,
+                right_boundary: r3,
+                speed_limit,
+                successors: vec![],
+                predecessors: vec![2],
+                left_neighbor: None,
+                right_neighbor: None,
+            },
         ],
         lane_connectors: vec![LaneConnector {
             id: 2,
@@ -114,12 +156,38 @@ pub fn signalised_road(length: f64, stop_x: f64, speed_limit: Option<f64>) -> Ma
             intersection: Some(1),
         }],
         roadblocks: vec![
-            Roadblock { id: 100, is_connector: false, lanes: vec![1], successors: vec![101], predecessors: vec![] },
-            Roadblock { id: 101, is_connector: true, lanes: vec![2], successors: vec![102], predecessors: vec![100] },
-            Roadblock { id: 102, is_connector: false, lanes: vec![3], successors: vec![], predecessors: vec![101] },
+            Roadblock {
+                id: 100,
+                is_connector: false,
+                lanes: vec![1],
+                successors: vec![101],
+                predecessors: vec![],
+            },
+            Roadblock {
+                id: 101,
+                is_connector: true,
+                lanes: vec![2],
+                successors: vec![102],
+                predecessors: vec![100],
+            },
+            Roadblock {
+                id: 102,
+                is_connector: false,
+                lanes: vec![3],
+                successors: vec![],
+                predecessors: vec![101],
+            },
         ],
-        stop_lines: vec![StopLine { id: 1, kind: StopLineType::TrafficLight, polygon: rect(stop_x - 0.5, stop_x, -w / 2.0, w / 2.0) }],
-        intersections: vec![Intersection { id: 1, kind: IntersectionType::TrafficLight, polygon: rect(stop_x, stop_x + 20.0, -10.0, 10.0) }],
+        stop_lines: vec![StopLine {
+            id: 1,
+            kind: StopLineType::TrafficLight,
+            polygon: rect(stop_x - 0.5, stop_x, -w / 2.0, w / 2.0),
+        }],
+        intersections: vec![Intersection {
+            id: 1,
+            kind: IntersectionType::TrafficLight,
+            polygon: rect(stop_x, stop_x + 20.0, -10.0, 10.0),
+        }],
         crosswalks: vec![],
         drivable_area: vec![rect(0.0, length, -w / 2.0, w / 2.0)],
     }
@@ -151,11 +219,25 @@ pub fn ego_along(path: &[Point], s0: f64, speed: f64, iterations: usize) -> Vec<
 }
 
 /// A vehicle track (box centre on `path`) at constant speed.
-pub fn vehicle_along(id: u32, path: &[Point], s0: f64, speed: f64, iterations: usize, length: f64, width: f64) -> AgentTrack {
+pub fn vehicle_along(
+    id: u32,
+    path: &[Point],
+    s0: f64,
+    speed: f64,
+    iterations: usize,
+    length: f64,
+    width: f64,
+) -> AgentTrack {
     let states = states_along(path, s0, speed, iterations)
         .into_iter()
         .map(|p| {
-            Some(AgentState { x: p.x, y: p.y, heading: p.heading, vx: speed * p.heading.cos(), vy: speed * p.heading.sin() })
+            Some(AgentState {
+                x: p.x,
+                y: p.y,
+                heading: p.heading,
+                vx: speed * p.heading.cos(),
+                vy: speed * p.heading.sin(),
+            })
         })
         .collect();
     AgentTrack { id, agent_type: AgentType::Vehicle, length, width, height: 1.8, states }
@@ -220,7 +302,15 @@ pub fn curved_road_scenario(radius: f64, speed: f64, gap: f64) -> Scenario {
     let map = road_map("curved_1_lane", &reference, 1, 3.5, Some(15.0));
     let lane = map.lanes[0].centerline.clone();
     let agents = vec![vehicle_along(1, &lane, 10.0 + gap, speed, SCENARIO_ITERATIONS, 4.8, 2.0)];
-    let mut s = scenario_on(&format!("curved_r{radius:.0}"), map, &lane, 10.0, speed, agents, LightStatus::Unknown);
+    let mut s = scenario_on(
+        &format!("curved_r{radius:.0}"),
+        map,
+        &lane,
+        10.0,
+        speed,
+        agents,
+        LightStatus::Unknown,
+    );
     s.scenario_type = ScenarioType::HighLateralAcceleration;
     s
 }
@@ -249,14 +339,21 @@ pub fn red_light_scenario(red_s: f64) -> Scenario {
             1.0_f64.min(12.0 - v)
         };
         let _ = &path;
-        ego.push(EgoState { timestamp_us: k as i64 * LOG_INTERVAL_US, pose: Pose::new(x, 0.0, 0.0), vx: v, ax: a, ..EgoState::default() });
+        ego.push(EgoState {
+            timestamp_us: k as i64 * LOG_INTERVAL_US,
+            pose: Pose::new(x, 0.0, 0.0),
+            vx: v,
+            ax: a,
+            ..EgoState::default()
+        });
         x += v * 0.1;
         v = (v + a * 0.1).max(0.0);
         if k >= HISTORY_STEPS && k < green_at && v == 0.0 {
             x = x.min(stop_at);
         }
     }
-    let states = (0..n).map(|k| if k < green_at { LightStatus::Red } else { LightStatus::Green }).collect();
+    let states =
+        (0..n).map(|k| if k < green_at { LightStatus::Red } else { LightStatus::Green }).collect();
     Scenario {
         format_version: FORMAT_VERSION,
         id: format!("red_light_{red_s:.0}s"),
@@ -298,7 +395,12 @@ pub fn stopped_vehicle_scenario() -> Scenario {
 /// The small embedded scenario set the `default` pipeline profile runs until the synthetic
 /// world exists: following, curve, red light, lane change around a stopped car.
 pub fn example_set() -> Vec<Scenario> {
-    vec![straight_road_scenario(), curved_road_scenario(80.0, 9.0, 25.0), red_light_scenario(6.0), stopped_vehicle_scenario()]
+    vec![
+        straight_road_scenario(),
+        curved_road_scenario(80.0, 9.0, 25.0),
+        red_light_scenario(6.0),
+        stopped_vehicle_scenario(),
+    ]
 }
 
 /// A busy three-lane road (600 m, limit 15 m/s) with `n_agents` vehicles spread over the lanes
@@ -316,7 +418,8 @@ pub fn busy_road_scenario(n_agents: usize) -> Scenario {
             vehicle_along(i as u32 + 1, &lanes[lane], s0, speed, SCENARIO_ITERATIONS, 4.6, 1.9)
         })
         .collect();
-    let mut s = scenario_on("busy_road", map, &lanes[1].clone(), 0.0, 10.0, agents, LightStatus::Unknown);
+    let mut s =
+        scenario_on("busy_road", map, &lanes[1].clone(), 0.0, 10.0, agents, LightStatus::Unknown);
     s.scenario_type = ScenarioType::NearMultipleVehicles;
     s
 }

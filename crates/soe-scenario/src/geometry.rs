@@ -159,7 +159,12 @@ pub fn project_on_polyline(pts: &[Point], cum: &[f64], p: Point) -> Projection {
         let (q, t) = closest_on_segment(p, pts[i], pts[i + 1]);
         let d = q.distance(p);
         if d < best.distance {
-            best = Projection { s: cum[i] + t * (cum[i + 1] - cum[i]), point: q, distance: d, segment: i };
+            best = Projection {
+                s: cum[i] + t * (cum[i + 1] - cum[i]),
+                point: q,
+                distance: d,
+                segment: i,
+            };
         }
     }
     best
@@ -262,7 +267,12 @@ mod tests {
 
     #[test]
     fn square_containment_and_distance() {
-        let sq = [DVec2::new(0.0, 0.0), DVec2::new(2.0, 0.0), DVec2::new(2.0, 2.0), DVec2::new(0.0, 2.0)];
+        let sq = [
+            DVec2::new(0.0, 0.0),
+            DVec2::new(2.0, 0.0),
+            DVec2::new(2.0, 2.0),
+            DVec2::new(0.0, 2.0),
+        ];
         assert!(point_in_polygon(&sq, DVec2::new(1.0, 1.0)));
         assert!(!point_in_polygon(&sq, DVec2::new(3.0, 1.0)));
         assert!((distance_to_polygon(&sq, DVec2::new(3.0, 1.0)) - 1.0).abs() < 1e-12);
@@ -283,8 +293,18 @@ mod tests {
     #[test]
     fn crossing_segments() {
         let o = DVec2::ZERO;
-        assert!(segments_intersect(o, DVec2::new(2.0, 2.0), DVec2::new(0.0, 2.0), DVec2::new(2.0, 0.0)));
-        assert!(!segments_intersect(o, DVec2::new(1.0, 0.0), DVec2::new(0.0, 1.0), DVec2::new(1.0, 1.0)));
+        assert!(segments_intersect(
+            o,
+            DVec2::new(2.0, 2.0),
+            DVec2::new(0.0, 2.0),
+            DVec2::new(2.0, 0.0)
+        ));
+        assert!(!segments_intersect(
+            o,
+            DVec2::new(1.0, 0.0),
+            DVec2::new(0.0, 1.0),
+            DVec2::new(1.0, 1.0)
+        ));
     }
 
     proptest! {

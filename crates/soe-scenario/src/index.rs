@@ -72,7 +72,8 @@ impl Segment {
         let pr = self.project(p);
         let a = self.pose_at(pr.s);
         let total = self.length();
-        let (s0, s1) = if pr.s + 0.5 <= total { (pr.s, pr.s + 0.5) } else { ((total - 0.5).max(0.0), total) };
+        let (s0, s1) =
+            if pr.s + 0.5 <= total { (pr.s, pr.s + 0.5) } else { ((total - 0.5).max(0.0), total) };
         let (p0, p1) = (self.pose_at(s0).point(), self.pose_at(s1).point());
         let d = p1 - p0;
         Pose::new(a.x, a.y, if d.length_squared() > 0.0 { d.y.atan2(d.x) } else { a.heading })
@@ -86,7 +87,8 @@ impl Segment {
             let s = s.clamp(2.0, total - 2.0);
             (s - 2.0, s, s + 2.0)
         };
-        let (p0, p1, p2) = (self.pose_at(a).point(), self.pose_at(b).point(), self.pose_at(c).point());
+        let (p0, p1, p2) =
+            (self.pose_at(a).point(), self.pose_at(b).point(), self.pose_at(c).point());
         let area2 = (p1 - p0).perp_dot(p2 - p0);
         let denom = p0.distance(p1) * p1.distance(p2) * p2.distance(p0);
         if denom <= 1e-12 { 0.0 } else { 2.0 * area2 / denom }
@@ -160,11 +162,19 @@ impl MapIndex {
     /// Builds the index. Dangling references are skipped (validate first to report them).
     pub fn new(map: &Map) -> Self {
         let mut by_id = HashMap::new();
-        for (i, id) in map.lanes.iter().map(|l| l.id).chain(map.lane_connectors.iter().map(|l| l.id)).enumerate() {
+        for (i, id) in map
+            .lanes
+            .iter()
+            .map(|l| l.id)
+            .chain(map.lane_connectors.iter().map(|l| l.id))
+            .enumerate()
+        {
             by_id.insert(id, i);
         }
-        let stop_idx: HashMap<ObjectId, usize> = map.stop_lines.iter().enumerate().map(|(i, s)| (s.id, i)).collect();
-        let resolve = |ids: &[LaneId]| ids.iter().filter_map(|id| by_id.get(id).copied()).collect::<Vec<_>>();
+        let stop_idx: HashMap<ObjectId, usize> =
+            map.stop_lines.iter().enumerate().map(|(i, s)| (s.id, i)).collect();
+        let resolve =
+            |ids: &[LaneId]| ids.iter().filter_map(|id| by_id.get(id).copied()).collect::<Vec<_>>();
         let polygon_of = |l: &[Point], r: &[Point]| {
             let mut p: Vec<Point> = l.to_vec();
             p.extend(r.iter().rev());
@@ -211,10 +221,13 @@ impl MapIndex {
         for (i, s) in segments.iter().enumerate() {
             roadblocks.entry(s.roadblock).or_default().push(i);
         }
-        let objs = |v: Vec<(ObjectId, Polygon)>| v.into_iter().map(|(id, polygon)| PolygonObject { id, polygon }).collect::<Vec<_>>();
+        let objs = |v: Vec<(ObjectId, Polygon)>| {
+            v.into_iter().map(|(id, polygon)| PolygonObject { id, polygon }).collect::<Vec<_>>()
+        };
         let crosswalks = objs(map.crosswalks.iter().map(|c| (c.id, c.polygon.clone())).collect());
         let stop_lines = objs(map.stop_lines.iter().map(|c| (c.id, c.polygon.clone())).collect());
-        let intersections = objs(map.intersections.iter().map(|c| (c.id, c.polygon.clone())).collect());
+        let intersections =
+            objs(map.intersections.iter().map(|c| (c.id, c.polygon.clone())).collect());
         let lines: Vec<LineEntry> = segments
             .iter()
             .enumerate()
@@ -225,12 +238,28 @@ impl MapIndex {
             })
             .collect();
         Self {
-            lane_tree: tree_of(segments.iter().enumerate().filter(|(_, s)| !s.is_connector).map(|(i, s)| (i, s.polygon.clone()))),
-            connector_tree: tree_of(segments.iter().enumerate().filter(|(_, s)| s.is_connector).map(|(i, s)| (i, s.polygon.clone()))),
+            lane_tree: tree_of(
+                segments
+                    .iter()
+                    .enumerate()
+                    .filter(|(_, s)| !s.is_connector)
+                    .map(|(i, s)| (i, s.polygon.clone())),
+            ),
+            connector_tree: tree_of(
+                segments
+                    .iter()
+                    .enumerate()
+                    .filter(|(_, s)| s.is_connector)
+                    .map(|(i, s)| (i, s.polygon.clone())),
+            ),
             centerline_tree: RTree::bulk_load(lines),
-            crosswalk_tree: tree_of(crosswalks.iter().enumerate().map(|(i, o)| (i, o.polygon.clone()))),
+            crosswalk_tree: tree_of(
+                crosswalks.iter().enumerate().map(|(i, o)| (i, o.polygon.clone())),
+            ),
             stop_tree: tree_of(stop_lines.iter().enumerate().map(|(i, o)| (i, o.polygon.clone()))),
-            intersection_tree: tree_of(intersections.iter().enumerate().map(|(i, o)| (i, o.polygon.clone()))),
+            intersection_tree: tree_of(
+                intersections.iter().enumerate().map(|(i, o)| (i, o.polygon.clone())),
+            ),
             drivable_tree: tree_of(map.drivable_area.iter().cloned().enumerate()),
             drivable_area: map.drivable_area.clone(),
             segments,
@@ -311,7 +340,10 @@ impl MapIndex {
     /// Distance to the nearest object of `layer` (0 inside), searching up to `max_radius`:
     /// `None` when no object is within `max_radius`.
     pub fn distance_to_layer(&self, layer: Layer, p: Point, max_radius: f64) -> Option<f64> {
-        let env = AABB::from_corners([p.x - max_radius, p.y - max_radius], [p.x + max_radius, p.y + max_radius]);
+        let env = AABB::from_corners(
+            [p.x - max_radius, p.y - max_radius],
+            [p.x + max_radius, p.y + max_radius],
+        );
         // Objects whose box meets the search square but that lie beyond `max_radius` are
         // dropped: a nearer object outside the square could otherwise be missed.
         self.tree(layer)
@@ -351,6 +383,8 @@ impl MapIndex {
 
     /// Whether `p` is on the drivable area: in a lane, a connector or a drivable-area polygon.
     pub fn is_drivable(&self, p: Point) -> bool {
-        self.is_in_layer(Layer::Lane, p) || self.is_in_layer(Layer::LaneConnector, p) || self.is_in_layer(Layer::DrivableArea, p)
+        self.is_in_layer(Layer::Lane, p)
+            || self.is_in_layer(Layer::LaneConnector, p)
+            || self.is_in_layer(Layer::DrivableArea, p)
     }
 }

@@ -68,7 +68,10 @@ impl FormatError {
 
 /// The RON style every soe file is written in: pretty, with short sequences kept on a line.
 pub fn pretty_config() -> ron::ser::PrettyConfig {
-    ron::ser::PrettyConfig::new().depth_limit(4).indentor("  ".to_string()).new_line("\n".to_string())
+    ron::ser::PrettyConfig::new()
+        .depth_limit(4)
+        .indentor("  ".to_string())
+        .new_line("\n".to_string())
 }
 
 /// Serialises a value to RON text in soe's style.
@@ -95,7 +98,9 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
     let dir = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
     std::fs::create_dir_all(dir)?;
     let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
-    let tmp = dir.join(format!(".{name}.tmp{}", std::process::id()));
+    static COUNTER: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
+    let n = COUNTER.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    let tmp = dir.join(format!(".{name}.tmp{}.{n}", std::process::id()));
     {
         let mut f = std::fs::File::create(&tmp)?;
         f.write_all(bytes)?;
@@ -105,20 +110,26 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
 }
 
 fn read(path: &Path) -> Result<String, FormatError> {
-    std::fs::read_to_string(path).map_err(|source| FormatError::Read { path: path.to_path_buf(), source })
+    std::fs::read_to_string(path)
+        .map_err(|source| FormatError::Read { path: path.to_path_buf(), source })
 }
 
 fn save<T: Serialize>(value: &T, path: &Path) -> Result<(), FormatError> {
     let text = to_ron_string(value)
         .map_err(|e| FormatError::Serialize { path: path.to_path_buf(), reason: e.to_string() })?;
-    write_atomic(path, text.as_bytes()).map_err(|source| FormatError::Write { path: path.to_path_buf(), source })
+    write_atomic(path, text.as_bytes())
+        .map_err(|source| FormatError::Write { path: path.to_path_buf(), source })
 }
 
 /// Parses and validates a scenario from RON text; `path` is used in messages.
 pub fn parse_scenario(text: &str, path: &Path) -> Result<Scenario, FormatError> {
     let s: Scenario = from_ron_str(text, path)?;
     let errors = validate_scenario(&s);
-    if errors.is_empty() { Ok(s) } else { Err(FormatError::Invalid { path: path.to_path_buf(), errors }) }
+    if errors.is_empty() {
+        Ok(s)
+    } else {
+        Err(FormatError::Invalid { path: path.to_path_buf(), errors })
+    }
 }
 
 /// Loads and validates a scenario file.
@@ -146,7 +157,8 @@ pub fn scenario_files(path: &Path) -> Result<Vec<PathBuf>, FormatError> {
     if path.is_file() {
         return Ok(vec![path.to_path_buf()]);
     }
-    let rd = std::fs::read_dir(path).map_err(|source| FormatError::Read { path: path.to_path_buf(), source })?;
+    let rd = std::fs::read_dir(path)
+        .map_err(|source| FormatError::Read { path: path.to_path_buf(), source })?;
     let mut out: Vec<PathBuf> = rd
         .filter_map(|e| e.ok().map(|e| e.path()))
         .filter(|p| p.extension().is_some_and(|x| x == "ron"))

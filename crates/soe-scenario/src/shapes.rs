@@ -150,7 +150,8 @@ impl Corridor {
                 return false;
             }
             self.pts.windows(2).any(|w| {
-                let (slo, shi) = (w[0].min(w[1]) - self.half_width, w[0].max(w[1]) + self.half_width);
+                let (slo, shi) =
+                    (w[0].min(w[1]) - self.half_width, w[0].max(w[1]) + self.half_width);
                 if phi.x < slo.x || plo.x > shi.x || phi.y < slo.y || plo.y > shi.y {
                     return false;
                 }
@@ -197,8 +198,12 @@ mod tests {
     fn corridor_meets_box_ahead() {
         let path = [DVec2::new(0.0, 0.0), DVec2::new(10.0, 0.0), DVec2::new(20.0, 0.0)];
         let cor = buffered_polyline(&path, 1.0);
-        let ahead = CompoundShape { parts: vec![ConvexShape::oriented_box(Pose::new(15.0, 1.5, 0.0), 4.0, 2.0).unwrap()] };
-        let aside = CompoundShape { parts: vec![ConvexShape::oriented_box(Pose::new(15.0, 3.5, 0.0), 4.0, 2.0).unwrap()] };
+        let ahead = CompoundShape {
+            parts: vec![ConvexShape::oriented_box(Pose::new(15.0, 1.5, 0.0), 4.0, 2.0).unwrap()],
+        };
+        let aside = CompoundShape {
+            parts: vec![ConvexShape::oriented_box(Pose::new(15.0, 3.5, 0.0), 4.0, 2.0).unwrap()],
+        };
         assert!(cor.intersects(&ahead));
         assert!(!cor.intersects(&aside));
         assert!((cor.distance(&aside) - 1.5).abs() < 1e-9);

@@ -62,46 +62,74 @@ struct Checker {
 
 impl Checker {
     fn push(&mut self, kind: InvalidKind, location: impl Into<String>, reason: impl Into<String>) {
-        self.errors.push(ValidationError { kind, location: location.into(), reason: reason.into() });
+        self.errors.push(ValidationError {
+            kind,
+            location: location.into(),
+            reason: reason.into(),
+        });
     }
 
     fn finite(&mut self, loc: impl Fn() -> String, values: &[(&str, f64)]) {
         for (name, v) in values {
             if !v.is_finite() {
-                self.push(InvalidKind::NonFinite, format!("{}.{name}", loc()), format!("{v} is not finite"));
+                self.push(
+                    InvalidKind::NonFinite,
+                    format!("{}.{name}", loc()),
+                    format!("{v} is not finite"),
+                );
             }
         }
     }
 
     fn polyline(&mut self, loc: &str, pts: &[Point]) {
         if pts.len() < 2 {
-            self.push(InvalidKind::EmptyPolyline, loc, format!("needs at least 2 points, has {}", pts.len()));
+            self.push(
+                InvalidKind::EmptyPolyline,
+                loc,
+                format!("needs at least 2 points, has {}", pts.len()),
+            );
             return;
         }
         let mut ok = true;
         for (k, p) in pts.iter().enumerate() {
             if !p.is_finite() {
-                self.push(InvalidKind::NonFinite, format!("{loc}[{k}]"), format!("point ({}, {}) is not finite", p.x, p.y));
+                self.push(
+                    InvalidKind::NonFinite,
+                    format!("{loc}[{k}]"),
+                    format!("point ({}, {}) is not finite", p.x, p.y),
+                );
                 ok = false;
             }
         }
         if ok {
             let len = *cumulative_lengths(pts).last().unwrap_or(&0.0);
             if len <= 1e-6 {
-                self.push(InvalidKind::DegeneratePolyline, loc, format!("has zero length ({len} m)"));
+                self.push(
+                    InvalidKind::DegeneratePolyline,
+                    loc,
+                    format!("has zero length ({len} m)"),
+                );
             }
         }
     }
 
     fn polygon(&mut self, loc: &str, pts: &[Point]) {
         if pts.len() < 3 {
-            self.push(InvalidKind::EmptyPolyline, loc, format!("a polygon needs at least 3 points, has {}", pts.len()));
+            self.push(
+                InvalidKind::EmptyPolyline,
+                loc,
+                format!("a polygon needs at least 3 points, has {}", pts.len()),
+            );
             return;
         }
         let mut ok = true;
         for (k, p) in pts.iter().enumerate() {
             if !p.is_finite() {
-                self.push(InvalidKind::NonFinite, format!("{loc}[{k}]"), format!("point ({}, {}) is not finite", p.x, p.y));
+                self.push(
+                    InvalidKind::NonFinite,
+                    format!("{loc}[{k}]"),
+                    format!("point ({}, {}) is not finite", p.x, p.y),
+                );
                 ok = false;
             }
         }
@@ -122,18 +150,30 @@ fn check_map(c: &mut Checker, map: &Map) {
     let mut lane_ids: HashMap<LaneId, String> = HashMap::new();
     for (i, l) in map.lanes.iter().enumerate() {
         if let Some(prev) = lane_ids.insert(l.id, format!("map.lanes[{i}]")) {
-            c.push(InvalidKind::DuplicateId, format!("map.lanes[{i}].id"), format!("lane id {} is also used by {prev}", l.id));
+            c.push(
+                InvalidKind::DuplicateId,
+                format!("map.lanes[{i}].id"),
+                format!("lane id {} is also used by {prev}", l.id),
+            );
         }
     }
     for (i, l) in map.lane_connectors.iter().enumerate() {
         if let Some(prev) = lane_ids.insert(l.id, format!("map.lane_connectors[{i}]")) {
-            c.push(InvalidKind::DuplicateId, format!("map.lane_connectors[{i}].id"), format!("lane id {} is also used by {prev}", l.id));
+            c.push(
+                InvalidKind::DuplicateId,
+                format!("map.lane_connectors[{i}].id"),
+                format!("lane id {} is also used by {prev}", l.id),
+            );
         }
     }
     let mut rb_ids = HashSet::new();
     for (i, r) in map.roadblocks.iter().enumerate() {
         if !rb_ids.insert(r.id) {
-            c.push(InvalidKind::DuplicateId, format!("map.roadblocks[{i}].id"), format!("roadblock id {} is used twice", r.id));
+            c.push(
+                InvalidKind::DuplicateId,
+                format!("map.roadblocks[{i}].id"),
+                format!("roadblock id {} is used twice", r.id),
+            );
         }
     }
     let stop_ids: HashSet<u32> = map.stop_lines.iter().map(|s| s.id).collect();
@@ -162,7 +202,11 @@ fn check_map(c: &mut Checker, map: &Map) {
             lane_ref(c, format!("{base}.right_neighbor"), n);
         }
         if !rb_ids.contains(&l.roadblock) {
-            c.push(InvalidKind::DanglingId, format!("{base}.roadblock"), format!("roadblock id {} does not exist", l.roadblock));
+            c.push(
+                InvalidKind::DanglingId,
+                format!("{base}.roadblock"),
+                format!("roadblock id {} does not exist", l.roadblock),
+            );
         }
     }
     for (i, l) in map.lane_connectors.iter().enumerate() {
@@ -179,25 +223,44 @@ fn check_map(c: &mut Checker, map: &Map) {
         }
         for (k, s) in l.stop_lines.iter().enumerate() {
             if !stop_ids.contains(s) {
-                c.push(InvalidKind::DanglingId, format!("{base}.stop_lines[{k}]"), format!("stop line id {s} does not exist"));
+                c.push(
+                    InvalidKind::DanglingId,
+                    format!("{base}.stop_lines[{k}]"),
+                    format!("stop line id {s} does not exist"),
+                );
             }
         }
         if let Some(x) = l.intersection {
             if !inter_ids.contains(&x) {
-                c.push(InvalidKind::DanglingId, format!("{base}.intersection"), format!("intersection id {x} does not exist"));
+                c.push(
+                    InvalidKind::DanglingId,
+                    format!("{base}.intersection"),
+                    format!("intersection id {x} does not exist"),
+                );
             }
         }
         if !rb_ids.contains(&l.roadblock) {
-            c.push(InvalidKind::DanglingId, format!("{base}.roadblock"), format!("roadblock id {} does not exist", l.roadblock));
+            c.push(
+                InvalidKind::DanglingId,
+                format!("{base}.roadblock"),
+                format!("roadblock id {} does not exist", l.roadblock),
+            );
         }
     }
     for (i, r) in map.roadblocks.iter().enumerate() {
         for (k, l) in r.lanes.iter().enumerate() {
             lane_ref(c, format!("map.roadblocks[{i}].lanes[{k}]"), *l);
         }
-        for (k, s) in r.successors.iter().chain(r.predecessors.iter()).enumerate() {
-            if !rb_ids.contains(s) {
-                c.push(InvalidKind::DanglingId, format!("map.roadblocks[{i}].successors/predecessors[{k}]"), format!("roadblock id {s} does not exist"));
+        // Each list on its own, so that the location is a real element path.
+        for (field, ids) in [("successors", &r.successors), ("predecessors", &r.predecessors)] {
+            for (k, s) in ids.iter().enumerate() {
+                if !rb_ids.contains(s) {
+                    c.push(
+                        InvalidKind::DanglingId,
+                        format!("map.roadblocks[{i}].{field}[{k}]"),
+                        format!("roadblock id {s} does not exist"),
+                    );
+                }
             }
         }
     }
@@ -218,9 +281,17 @@ fn check_map(c: &mut Checker, map: &Map) {
 fn check_speed(c: &mut Checker, base: &str, v: Option<f64>) {
     if let Some(v) = v {
         if !v.is_finite() {
-            c.push(InvalidKind::NonFinite, format!("{base}.speed_limit"), format!("{v} is not finite"));
+            c.push(
+                InvalidKind::NonFinite,
+                format!("{base}.speed_limit"),
+                format!("{v} is not finite"),
+            );
         } else if v <= 0.0 {
-            c.push(InvalidKind::NonPositiveSize, format!("{base}.speed_limit"), format!("speed limit {v} m/s must be positive (omit it for none)"));
+            c.push(
+                InvalidKind::NonPositiveSize,
+                format!("{base}.speed_limit"),
+                format!("speed limit {v} m/s must be positive (omit it for none)"),
+            );
         }
     }
 }
@@ -232,56 +303,105 @@ pub fn validate_scenario(s: &Scenario) -> Vec<ValidationError> {
         c.push(
             InvalidKind::UnsupportedVersion,
             "format_version",
-            format!("version {} is not supported (this build reads {FORMAT_VERSION})", s.format_version),
+            format!(
+                "version {} is not supported (this build reads {FORMAT_VERSION})",
+                s.format_version
+            ),
         );
         return c.errors;
     }
     check_map(&mut c, &s.map);
     let n = s.timestamps_us.len();
     if n < 2 {
-        c.push(InvalidKind::OutOfRange, "timestamps_us", format!("needs at least 2 time stamps, has {n}"));
+        c.push(
+            InvalidKind::OutOfRange,
+            "timestamps_us",
+            format!("needs at least 2 time stamps, has {n}"),
+        );
     }
     for k in 1..n {
         // Saturating: a crafted file may hold i64::MIN and i64::MAX side by side.
         let d = s.timestamps_us[k].saturating_sub(s.timestamps_us[k - 1]);
         if d <= 0 {
-            c.push(InvalidKind::NonMonotonicTime, format!("timestamps_us[{k}]"), format!("{} does not follow {}", s.timestamps_us[k], s.timestamps_us[k - 1]));
+            c.push(
+                InvalidKind::NonMonotonicTime,
+                format!("timestamps_us[{k}]"),
+                format!("{} does not follow {}", s.timestamps_us[k], s.timestamps_us[k - 1]),
+            );
         } else if (d - LOG_INTERVAL_US).abs() > MAX_STEP_JITTER_US {
-            c.push(InvalidKind::IrregularTime, format!("timestamps_us[{k}]"), format!("step of {d} us is not 0.1 s +- {} us", MAX_STEP_JITTER_US));
+            c.push(
+                InvalidKind::IrregularTime,
+                format!("timestamps_us[{k}]"),
+                format!("step of {d} us is not 0.1 s +- {} us", MAX_STEP_JITTER_US),
+            );
         }
     }
     // `t0_index + 1 >= n` without overflowing for a huge t0_index.
     if s.t0_index >= n.saturating_sub(1) {
-        c.push(InvalidKind::OutOfRange, "t0_index", format!("t0_index {} leaves no iteration to simulate in {n} time stamps", s.t0_index));
+        c.push(
+            InvalidKind::OutOfRange,
+            "t0_index",
+            format!("t0_index {} leaves no iteration to simulate in {n} time stamps", s.t0_index),
+        );
     }
     if s.ego.len() != n {
-        c.push(InvalidKind::LengthMismatch, "ego", format!("has {} states for {n} time stamps", s.ego.len()));
+        c.push(
+            InvalidKind::LengthMismatch,
+            "ego",
+            format!("has {} states for {n} time stamps", s.ego.len()),
+        );
     }
     for (k, e) in s.ego.iter().enumerate() {
         if !e.is_finite() {
             c.push(InvalidKind::NonFinite, format!("ego[{k}]"), "has a non-finite field");
         }
         if s.timestamps_us.get(k).is_some_and(|t| *t != e.timestamp_us) {
-            c.push(InvalidKind::LengthMismatch, format!("ego[{k}].timestamp_us"), format!("{} differs from timestamps_us[{k}] = {}", e.timestamp_us, s.timestamps_us[k]));
+            c.push(
+                InvalidKind::LengthMismatch,
+                format!("ego[{k}].timestamp_us"),
+                format!(
+                    "{} differs from timestamps_us[{k}] = {}",
+                    e.timestamp_us, s.timestamps_us[k]
+                ),
+            );
         }
     }
     let mut agent_ids = HashSet::new();
     for (i, a) in s.agents.iter().enumerate() {
         let base = format!("agents[{i}]");
         if !agent_ids.insert(a.id) {
-            c.push(InvalidKind::DuplicateId, format!("{base}.id"), format!("track id {} is used twice", a.id));
+            c.push(
+                InvalidKind::DuplicateId,
+                format!("{base}.id"),
+                format!("track id {} is used twice", a.id),
+            );
         }
-        c.finite(|| base.clone(), &[("length", a.length), ("width", a.width), ("height", a.height)]);
+        c.finite(
+            || base.clone(),
+            &[("length", a.length), ("width", a.width), ("height", a.height)],
+        );
         if a.length <= 0.0 || a.width <= 0.0 || a.height <= 0.0 {
-            c.push(InvalidKind::NonPositiveSize, base.clone(), format!("box {} x {} x {} m must be positive", a.length, a.width, a.height));
+            c.push(
+                InvalidKind::NonPositiveSize,
+                base.clone(),
+                format!("box {} x {} x {} m must be positive", a.length, a.width, a.height),
+            );
         }
         if a.states.len() != n {
-            c.push(InvalidKind::LengthMismatch, format!("{base}.states"), format!("has {} entries for {n} time stamps", a.states.len()));
+            c.push(
+                InvalidKind::LengthMismatch,
+                format!("{base}.states"),
+                format!("has {} entries for {n} time stamps", a.states.len()),
+            );
         }
         for (k, st) in a.states.iter().enumerate() {
             if let Some(st) = st {
                 if !st.is_finite() {
-                    c.push(InvalidKind::NonFinite, format!("{base}.states[{k}]"), "has a non-finite field");
+                    c.push(
+                        InvalidKind::NonFinite,
+                        format!("{base}.states[{k}]"),
+                        "has a non-finite field",
+                    );
                 }
             }
         }
@@ -289,22 +409,39 @@ pub fn validate_scenario(s: &Scenario) -> Vec<ValidationError> {
     let connectors: HashSet<LaneId> = s.map.lane_connectors.iter().map(|l| l.id).collect();
     for (i, t) in s.traffic_lights.iter().enumerate() {
         if !connectors.contains(&t.lane_connector) {
-            c.push(InvalidKind::DanglingId, format!("traffic_lights[{i}].lane_connector"), format!("lane connector id {} does not exist", t.lane_connector));
+            c.push(
+                InvalidKind::DanglingId,
+                format!("traffic_lights[{i}].lane_connector"),
+                format!("lane connector id {} does not exist", t.lane_connector),
+            );
         }
         if t.states.len() != n {
-            c.push(InvalidKind::LengthMismatch, format!("traffic_lights[{i}].states"), format!("has {} entries for {n} time stamps", t.states.len()));
+            c.push(
+                InvalidKind::LengthMismatch,
+                format!("traffic_lights[{i}].states"),
+                format!("has {} entries for {n} time stamps", t.states.len()),
+            );
         }
     }
     let rbs: HashSet<u32> = s.map.roadblocks.iter().map(|r| r.id).collect();
-    let lanes: HashSet<LaneId> = s.map.lanes.iter().map(|l| l.id).chain(connectors.iter().copied()).collect();
+    let lanes: HashSet<LaneId> =
+        s.map.lanes.iter().map(|l| l.id).chain(connectors.iter().copied()).collect();
     for (k, r) in s.route.roadblocks.iter().enumerate() {
         if !rbs.contains(r) {
-            c.push(InvalidKind::DanglingId, format!("route.roadblocks[{k}]"), format!("roadblock id {r} does not exist"));
+            c.push(
+                InvalidKind::DanglingId,
+                format!("route.roadblocks[{k}]"),
+                format!("roadblock id {r} does not exist"),
+            );
         }
     }
     for (k, l) in s.route.lanes.iter().enumerate() {
         if !lanes.contains(l) {
-            c.push(InvalidKind::DanglingId, format!("route.lanes[{k}]"), format!("lane id {l} does not exist"));
+            c.push(
+                InvalidKind::DanglingId,
+                format!("route.lanes[{k}]"),
+                format!("lane id {l} does not exist"),
+            );
         }
     }
     if let Some(g) = s.mission_goal {

@@ -1,5 +1,7 @@
 //! MapIndex on the builder maps, against values worked out by hand.
 
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
 use glam::DVec2;
 use soe_scenario::builder::{reference_line, road_map, signalised_road};
 use soe_scenario::{Crosswalk, Layer, Map, MapIndex};
@@ -235,7 +237,10 @@ fn distance_to_layer_respects_max_radius() {
             // nearest edge, x + y = 30, is 21.2 m from the origin.
             Crosswalk { id: 1, polygon: vec![p(30.0, 0.0), p(31.0, 31.0), p(0.0, 30.0)] },
             // 11 m away, its box outside the square.
-            Crosswalk { id: 2, polygon: vec![p(11.0, -1.0), p(12.0, -1.0), p(12.0, 1.0), p(11.0, 1.0)] },
+            Crosswalk {
+                id: 2,
+                polygon: vec![p(11.0, -1.0), p(12.0, -1.0), p(12.0, 1.0), p(11.0, 1.0)],
+            },
         ],
         ..Map::default()
     };

@@ -1,6 +1,8 @@
 //! Every indexed MapIndex query against an independent brute-force linear scan: on random maps
 //! (proptest) and on a synthetic grid of 2048 lanes.
 
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
 mod common;
 
 use common::{Rng, bf_inside, bf_polyline_dist, bf_segments, grid_map, offset};
@@ -111,9 +113,10 @@ fn check_point(oracle: &Oracle, idx: &MapIndex, p: DVec2, radius: f64) -> Result
         )
         .map_err(|e| format!("within_radius({layer:?}, {p}, {radius}): {e}"))?;
         // distance_to_layer(): the nearest object within `radius`, or None.
-        let want = (0..n).filter_map(dist).filter(|&d| d <= radius).fold(None, |a: Option<f64>, d| {
-            Some(a.map_or(d, |a| a.min(d)))
-        });
+        let want = (0..n)
+            .filter_map(dist)
+            .filter(|&d| d <= radius)
+            .fold(None, |a: Option<f64>, d| Some(a.map_or(d, |a| a.min(d))));
         let got = idx.distance_to_layer(layer, p, radius);
         let borderline = (0..n).filter_map(dist).any(|d| (d - radius).abs() < AMBIGUOUS);
         let ok = match (got, want) {
@@ -122,11 +125,16 @@ fn check_point(oracle: &Oracle, idx: &MapIndex, p: DVec2, radius: f64) -> Result
             _ => borderline,
         };
         if !ok {
-            return Err(format!("distance_to_layer({layer:?}, {p}, {radius}) = {got:?}, brute force {want:?}"));
+            return Err(format!(
+                "distance_to_layer({layer:?}, {p}, {radius}) = {got:?}, brute force {want:?}"
+            ));
         }
     }
     if !drivable_ambiguous && idx.is_drivable(p) != inside_any_drivable {
-        return Err(format!("is_drivable({p}) = {}, brute force {inside_any_drivable}", idx.is_drivable(p)));
+        return Err(format!(
+            "is_drivable({p}) = {}, brute force {inside_any_drivable}",
+            idx.is_drivable(p)
+        ));
     }
     // nearest_segment(): the distance is the brute-force minimum over all centrelines.
     let segs = &oracle.segments;
@@ -135,7 +143,10 @@ fn check_point(oracle: &Oracle, idx: &MapIndex, p: DVec2, radius: f64) -> Result
     match idx.nearest_segment(p) {
         None => {
             if !segs.is_empty() {
-                return Err(format!("nearest_segment({p}) = None on a map with {} segments", segs.len()));
+                return Err(format!(
+                    "nearest_segment({p}) = None on a map with {} segments",
+                    segs.len()
+                ));
             }
         }
         Some((i, pr)) => {
@@ -147,7 +158,10 @@ fn check_point(oracle: &Oracle, idx: &MapIndex, p: DVec2, radius: f64) -> Result
                 ));
             }
             if (pr.point.distance(p) - pr.distance).abs() > tol {
-                return Err(format!("nearest_segment({p}): point {} is not at distance {}", pr.point, pr.distance));
+                return Err(format!(
+                    "nearest_segment({p}): point {} is not at distance {}",
+                    pr.point, pr.distance
+                ));
             }
             // The arc length is that of the projected point along the centreline (any of its
             // occurrences, should the centreline pass through it twice).
@@ -162,7 +176,10 @@ fn check_point(oracle: &Oracle, idx: &MapIndex, p: DVec2, radius: f64) -> Result
                 acc += a.distance(b);
             }
             if !candidates.iter().any(|s| (s - pr.s).abs() < 1e-6) {
-                return Err(format!("nearest_segment({p}): s = {}, brute force {candidates:?}", pr.s));
+                return Err(format!(
+                    "nearest_segment({p}): s = {}, brute force {candidates:?}",
+                    pr.s
+                ));
             }
         }
     }
@@ -177,7 +194,10 @@ fn check_point(oracle: &Oracle, idx: &MapIndex, p: DVec2, radius: f64) -> Result
     for (r, (i, pr)) in got.iter().enumerate() {
         let tol = 1e-9 * (1.0 + sorted[r]);
         if (pr.distance - sorted[r]).abs() > tol || (dists[*i] - sorted[r]).abs() > tol {
-            return Err(format!("nearest_segments({p}, {k})[{r}] = {i} at {}, brute force {}", pr.distance, sorted[r]));
+            return Err(format!(
+                "nearest_segments({p}, {k})[{r}] = {i} at {}, brute force {}",
+                pr.distance, sorted[r]
+            ));
         }
     }
     let mut ids: Vec<usize> = got.iter().map(|(i, _)| *i).collect();
@@ -280,8 +300,11 @@ fn build_map(walks: &[Walk], crosswalks: Vec<Vec<DVec2>>, drivable: Vec<Vec<DVec
             });
         }
     }
-    map.crosswalks =
-        crosswalks.into_iter().enumerate().map(|(k, polygon)| Crosswalk { id: k as u32, polygon }).collect();
+    map.crosswalks = crosswalks
+        .into_iter()
+        .enumerate()
+        .map(|(k, polygon)| Crosswalk { id: k as u32, polygon })
+        .collect();
     map.drivable_area = drivable;
     map
 }

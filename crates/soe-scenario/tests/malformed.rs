@@ -2,6 +2,8 @@
 //! file under `tests/data/malformed/`. Each file is `tests/data/tiny_compact.ron` (which is
 //! valid, see `control_file_is_valid`) with one hand edit.
 
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
 use soe_scenario::io::{load_scenario, parse_scenario};
 use soe_scenario::{FormatError, InvalidKind};
 use std::path::{Path, PathBuf};
@@ -35,7 +37,8 @@ fn expect_invalid(file: &str, kind: InvalidKind, location: &str, reason: &str) -
     assert!(msg.starts_with(&format!("{path_text}: ")), "{msg}");
     assert!(msg.contains(&format!("{location}: {reason}")), "{msg}");
     let n = errors.len();
-    let tail = if n == 1 { "(1 problem in all)".to_string() } else { format!("({n} problems in all)") };
+    let tail =
+        if n == 1 { "(1 problem in all)".to_string() } else { format!("({n} problems in all)") };
     assert!(msg.ends_with(&tail), "{msg}");
     err
 }
@@ -318,12 +321,8 @@ fn every_file_differs_from_the_valid_control_by_a_small_edit() {
             continue;
         }
         let common_prefix = base_lines.iter().zip(&lines).take_while(|(a, b)| a == b).count();
-        let common_suffix = base_lines
-            .iter()
-            .rev()
-            .zip(lines.iter().rev())
-            .take_while(|(a, b)| a == b)
-            .count();
+        let common_suffix =
+            base_lines.iter().rev().zip(lines.iter().rev()).take_while(|(a, b)| a == b).count();
         let changed_base = base_lines.len().saturating_sub(common_prefix + common_suffix);
         let changed_new = lines.len().saturating_sub(common_prefix + common_suffix);
         // One changed hunk, except the time files, which edit a time stamp and the ego's.

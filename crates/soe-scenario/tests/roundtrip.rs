@@ -1,5 +1,7 @@
 //! RON round trips: scenarios and SimLogs save, load and save again byte-identically.
 
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
 use soe_scenario::builder::straight_road_scenario;
 use soe_scenario::io::{from_ron_str, parse_scenario, to_ron_string};
 use soe_scenario::{
@@ -89,9 +91,9 @@ fn compact_file_parses_to_the_same_values_as_the_canonical_one() {
 
 #[test]
 fn floats_that_do_not_print_short_survive() {
-    // 0.1 + 0.2, a subnormal, huge and negative values, and -0.0 all print and reparse exactly.
+    // 0.1 + 0.2, a subnormal, the largest finite, -1/3 and -0.0 all print and reparse exactly.
     let mut s = straight_road_scenario();
-    let values = [0.1 + 0.2, 5e-324, 1.7976931348623157e308, -123.456789012345678, -0.0];
+    let values = [0.1 + 0.2, 5e-324, 1.7976931348623157e308, -1.0 / 3.0, -0.0];
     for (k, v) in values.iter().enumerate() {
         s.ego[k].ax = *v;
     }
@@ -162,7 +164,10 @@ fn simlog_round_trips_byte_identically() {
     assert_eq!(std::fs::read(&a).unwrap(), std::fs::read(&b).unwrap());
     assert_eq!(loaded.steps[1].trajectory, None);
     assert_eq!(loaded.steps[2].trajectory.as_ref().map(|t| t.duration_s()), Some(1.0));
-    assert_eq!(loaded.failure.as_ref().map(|f| f.reason.as_str()), Some("planner returned \"NaN\"\n"));
+    assert_eq!(
+        loaded.failure.as_ref().map(|f| f.reason.as_str()),
+        Some("planner returned \"NaN\"\n")
+    );
 }
 
 #[test]
@@ -184,6 +189,7 @@ fn saving_replaces_an_existing_file_atomically() {
     let s = straight_road_scenario();
     save_scenario(&s, &path).unwrap();
     assert_eq!(load_scenario(&path).unwrap(), s);
-    let leftovers: Vec<_> = std::fs::read_dir(&dir.0).unwrap().map(|e| e.unwrap().file_name()).collect();
+    let leftovers: Vec<_> =
+        std::fs::read_dir(&dir.0).unwrap().map(|e| e.unwrap().file_name()).collect();
     assert_eq!(leftovers.len(), 1, "{leftovers:?}");
 }

@@ -58,7 +58,8 @@ pub fn bf_inside(poly: &[DVec2], p: DVec2) -> bool {
 pub fn bf_seg_dist(p: DVec2, a: DVec2, b: DVec2) -> f64 {
     let ab = b - a;
     let l2 = ab.x * ab.x + ab.y * ab.y;
-    let t = if l2 == 0.0 { 0.0 } else { (((p - a).x * ab.x + (p - a).y * ab.y) / l2).clamp(0.0, 1.0) };
+    let t =
+        if l2 == 0.0 { 0.0 } else { (((p - a).x * ab.x + (p - a).y * ab.y) / l2).clamp(0.0, 1.0) };
     let q = a + ab * t;
     ((p.x - q.x).powi(2) + (p.y - q.y).powi(2)).sqrt()
 }
