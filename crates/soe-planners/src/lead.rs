@@ -46,6 +46,10 @@ pub fn find_lead(
         if pr.s <= s_ego || pr.s > s_front + horizon {
             continue;
         }
+        // No corner can reach the corridor when the centre is farther than half the diagonal.
+        if pr.distance - 0.5 * a.length.hypot(a.width) > half_width {
+            continue;
+        }
         // Lateral clearance from the corners, so long or turning boxes count when they reach in.
         let corners = box_corners(a.pose, a.length, a.width);
         let mut min_lat = f64::INFINITY;

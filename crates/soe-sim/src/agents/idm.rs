@@ -142,7 +142,7 @@ impl IdmAgent {
 const MAX_ROUTE_SEGMENTS: usize = 5;
 
 /// How far along its path an agent looks for a lead, m. nuPlan looks along the whole path to
-/// go; at 150 m the IDM interaction term is below 3 % even at 15 m/s (docs/metrics.md).
+/// go; the cap is listed among the simplifications in docs/architecture.md.
 pub const CORRIDOR_LOOKAHEAD: f64 = 150.0;
 
 /// Keeps at most four vertices of a short polyline (the swept area ahead of an agent), so that
@@ -329,7 +329,19 @@ impl IdmAgents {
         self.agents.retain(|a| a.pose().point().distance(ego_center.point()) <= radius);
         let ego_speed = ego.speed();
         for idx in 0..self.agents.len() {
-            let mut a = self.agents[idx].clone();
+            // Taken out (not cloned: its path can hold hundreds of points) and put back below.
+            let placeholder = IdmAgent {
+                track_id: u32::MAX,
+                length: 0.0,
+                width: 0.0,
+                route: VecDeque::new(),
+                path: RailPath { pts: Vec::new(), cum: Vec::new() },
+                progress: 0.0,
+                velocity: 0.0,
+                target_velocity: 0.0,
+                geometry: CompoundShape::default(),
+            };
+            let mut a = std::mem::replace(&mut self.agents[idx], placeholder);
             self.plan_route(&mut a, map, &lights);
             let stop_lines: Vec<CompoundShape> = a
                 .route
