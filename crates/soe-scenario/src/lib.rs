@@ -16,6 +16,7 @@ pub mod scenario;
 pub mod shapes;
 pub mod simlog;
 pub mod validate;
+pub mod vehicle;
 
 pub use geometry::{Point, Pose, angle_diff, wrap_angle};
 pub use index::{Layer, MapIndex, SegIdx, Segment};
@@ -24,3 +25,4 @@ pub use map::*;
 pub use scenario::*;
 pub use simlog::*;
 pub use validate::{InvalidKind, ValidationError, validate_map, validate_scenario};
+pub use vehicle::VehicleParameters;
