@@ -42,7 +42,7 @@ impl IdmConfig {
     }
     /// IDM acceleration, clipped to [-decel_max, accel_max].
     pub fn acceleration(&self, v: f64, v0: f64, lead: Option<Lead>) -> f64 {
-        let free = if v0 > 0.0 { (v / v0).max(0.0).powf(self.exponent) } else { 1.0 };
+        let free = if v0 > 0.0 { pow_exponent((v / v0).max(0.0), self.exponent) } else { 1.0 };
         let interaction = match lead {
             Some(l) => {
                 let s_star = self.min_gap
@@ -80,6 +80,7 @@ pub fn unroll_idm(
     let mut speeds = Vec::with_capacity(steps + 1);
     points.push(TrajectoryPoint { timestamp_us: ego.timestamp_us, pose: ego.pose });
     speeds.push(v);
+    let mut cursor = path.cursor();
     for k in 1..=steps {
         let limit = map.segments[path.segment_at(s)].speed_limit.unwrap_or(fallback_limit);
         let a = cfg.acceleration(v, limit * speed_scale, lead);
@@ -91,7 +92,7 @@ pub fn unroll_idm(
         v = (v + a * dt).max(0.0);
         points.push(TrajectoryPoint {
             timestamp_us: ego.timestamp_us + k as i64 * 100_000,
-            pose: path.pose_at(s),
+            pose: cursor.pose_at(s),
         });
         speeds.push(v);
     }
@@ -192,4 +193,9 @@ impl Planner for IdmPlanner {
             })
             .collect()
     }
+}
+
+/// `x^e`, through `powi` for the integer exponents IDM uses (4 and 10): several times faster.
+fn pow_exponent(x: f64, e: f64) -> f64 {
+    if e.fract() == 0.0 && e.abs() < 64.0 { x.powi(e as i32) } else { x.powf(e) }
 }

@@ -39,10 +39,14 @@ pub fn find_lead(
     let ego_point = path.pose_at(s_ego).point();
     for a in agents {
         // Nothing farther (in a straight line) than the look-ahead can be within it on the path.
-        if a.pose.point().distance(ego_point) > horizon + front + a.length {
+        let d = a.pose.point().distance(ego_point);
+        if d > horizon + front + a.length {
             continue;
         }
-        let pr = path.project_window(a.pose.point(), s_lo, s_hi);
+        // Arc length is at least the chord, so an agent that can reach the corridor (within
+        // REACH of the path) projects no earlier than s_ego + d - REACH.
+        let reach = half_width + 0.5 * a.length.hypot(a.width) + 1.0;
+        let pr = path.project_window(a.pose.point(), (s_ego + d - reach).max(s_lo), s_hi);
         if pr.s <= s_ego || pr.s > s_front + horizon {
             continue;
         }
@@ -55,7 +59,7 @@ pub fn find_lead(
         let mut min_lat = f64::INFINITY;
         let mut min_s = f64::INFINITY;
         for c in corners {
-            let q = path.project_window(c, s_lo, s_hi);
+            let q = path.project_window(c, pr.s - reach, pr.s + reach);
             min_lat = min_lat.min(q.distance);
             min_s = min_s.min(q.s);
         }

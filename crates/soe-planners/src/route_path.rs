@@ -3,7 +3,8 @@
 //! restricted to the route's roadblocks in order, then extended past the route's end.
 
 use soe_scenario::geometry::{
-    Point, Pose, Projection, cumulative_lengths, interpolate_polyline, project_on_polyline,
+    Point, Pose, Projection, cumulative_lengths, interpolate_polyline, polyline_chunks,
+    project_on_polyline_chunked, project_on_polyline_range,
 };
 use soe_scenario::{Layer, MapIndex, RoadblockId, SegIdx, angle_diff};
 use std::collections::{HashMap, VecDeque};
@@ -20,6 +21,7 @@ pub struct RoutePath {
     pub cum: Vec<f64>,
     /// `(start arc length, segment)` of each lane along the path, ascending.
     pub lanes: Vec<(f64, SegIdx)>,
+    chunks: Vec<(Point, Point)>,
 }
 
 impl RoutePath {
@@ -27,13 +29,17 @@ impl RoutePath {
     pub fn from_segments(map: &MapIndex, segs: &[SegIdx]) -> Option<Self> {
         let mut pts: Vec<Point> = Vec::new();
         let mut lanes = Vec::new();
+        let mut length = 0.0;
         for &s in segs {
-            let start =
-                if pts.is_empty() { 0.0 } else { *cumulative_lengths(&pts).last().unwrap_or(&0.0) };
-            lanes.push((start, s));
+            lanes.push((length, s));
             for p in &map.segments[s].centerline {
-                if pts.last().is_none_or(|q| q.distance(*p) > 1e-6) {
-                    pts.push(*p);
+                match pts.last() {
+                    Some(q) if q.distance(*p) <= 1e-6 => {}
+                    Some(q) => {
+                        length += q.distance(*p);
+                        pts.push(*p);
+                    }
+                    None => pts.push(*p),
                 }
             }
         }
@@ -41,7 +47,8 @@ impl RoutePath {
             return None;
         }
         let cum = cumulative_lengths(&pts);
-        Some(Self { pts, cum, lanes })
+        let chunks = polyline_chunks(&pts);
+        Some(Self { pts, cum, lanes, chunks })
     }
 
     /// The route path for an ego at `ego` (rear axle) on the given route.
@@ -76,18 +83,21 @@ impl RoutePath {
     }
     /// Projection of a point.
     pub fn project(&self, p: Point) -> Projection {
-        project_on_polyline(&self.pts, &self.cum, p)
+        project_on_polyline_chunked(&self.pts, &self.cum, &self.chunks, p)
     }
     /// Projection restricted to the stretch `[s_lo, s_hi]` of the path (cheap on long paths).
     pub fn project_window(&self, p: Point, s_lo: f64, s_hi: f64) -> Projection {
         let i0 = self.cum.partition_point(|&c| c < s_lo).saturating_sub(1);
-        let i1 = (self.cum.partition_point(|&c| c <= s_hi) + 1).min(self.pts.len());
-        if i1 < i0 + 2 {
+        let i1 = self.cum.partition_point(|&c| c <= s_hi).min(self.pts.len() - 1);
+        if i1 <= i0 {
             return self.project(p);
         }
-        let mut pr = project_on_polyline(&self.pts[i0..i1], &self.cum[i0..i1], p);
-        pr.segment += i0;
-        pr
+        project_on_polyline_range(&self.pts, &self.cum, &self.chunks, p, i0, i1)
+    }
+
+    /// A cursor for poses at non-decreasing arc lengths (a trajectory unroll), O(1) amortised.
+    pub fn cursor(&self) -> PathCursor<'_> {
+        PathCursor { path: self, i: 1 }
     }
 
     /// Pose at arc length `s` (clamped).
@@ -122,7 +132,39 @@ impl RoutePath {
         } else {
             1.0
         };
-        Self { pts, cum, lanes: self.lanes.iter().map(|(s, l)| (s * scale, *l)).collect() }
+        let chunks = polyline_chunks(&pts);
+        Self { pts, cum, lanes: self.lanes.iter().map(|(s, l)| (s * scale, *l)).collect(), chunks }
+    }
+}
+
+/// Walks a [`RoutePath`] forward; gives the same poses as [`RoutePath::pose_at`].
+#[derive(Debug)]
+pub struct PathCursor<'a> {
+    path: &'a RoutePath,
+    i: usize,
+}
+
+impl PathCursor<'_> {
+    /// Pose at arc length `s`; falls back to a binary search when `s` moves backwards.
+    pub fn pose_at(&mut self, s: f64) -> Pose {
+        let cum = &self.path.cum;
+        let n = cum.len();
+        if n < 2 || self.i >= n || s < cum[self.i - 1] {
+            return self.path.pose_at(s);
+        }
+        while self.i < n - 1 && cum[self.i] < s {
+            self.i += 1;
+        }
+        // Same vertex choice as interpolate_polyline: the first vertex with cum >= s.
+        if cum[self.i] - cum[self.i - 1] <= 0.0 {
+            return self.path.pose_at(s);
+        }
+        let s = s.clamp(0.0, cum[n - 1]);
+        let (a, b) = (self.path.pts[self.i - 1], self.path.pts[self.i]);
+        let t = (s - cum[self.i - 1]) / (cum[self.i] - cum[self.i - 1]);
+        let p = a + (b - a) * t;
+        let d = b - a;
+        Pose::new(p.x, p.y, d.y.atan2(d.x))
     }
 }
 
@@ -181,4 +223,25 @@ fn search_route(map: &MapIndex, order: &HashMap<RoadblockId, usize>, start: SegI
     }
     chain.reverse();
     chain
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use soe_scenario::builder;
+
+    #[test]
+    fn cursor_matches_pose_at() {
+        let s = builder::curved_road_scenario(60.0, 8.0, 20.0);
+        let map = MapIndex::new(&s.map);
+        let path = RoutePath::for_route(&map, &s.route.roadblocks, s.ego[s.t0_index].pose).unwrap();
+        let mut c = path.cursor();
+        let mut x = -1.0;
+        while x < path.length() + 5.0 {
+            assert_eq!(c.pose_at(x), path.pose_at(x), "at s = {x}");
+            x += 0.37;
+        }
+        // Going back is allowed too.
+        assert_eq!(c.pose_at(3.0), path.pose_at(3.0));
+    }
 }

@@ -152,22 +152,90 @@ pub struct Projection {
     pub segment: usize,
 }
 
-/// Projects `p` on a polyline with precomputed cumulative lengths (as shapely's `project`).
+/// Projects `p` on a polyline with precomputed cumulative lengths (as shapely's `project`:
+/// the nearest point, the earliest segment on ties).
 pub fn project_on_polyline(pts: &[Point], cum: &[f64], p: Point) -> Projection {
-    let mut best = Projection { s: 0.0, point: pts[0], distance: pts[0].distance(p), segment: 0 };
-    for i in 0..pts.len().saturating_sub(1) {
-        let (q, t) = closest_on_segment(p, pts[i], pts[i + 1]);
-        let d = q.distance(p);
-        if d < best.distance {
-            best = Projection {
-                s: cum[i] + t * (cum[i + 1] - cum[i]),
-                point: q,
-                distance: d,
-                segment: i,
-            };
+    let mut best = (f64::INFINITY, usize::MAX, pts[0], 0.0);
+    scan_segments(pts, p, 0, pts.len().saturating_sub(1), &mut best);
+    finish_projection(pts, cum, p, best)
+}
+
+/// Segments per chunk in [`polyline_chunks`].
+pub const PROJECTION_CHUNK: usize = 16;
+
+/// Bounds of runs of [`PROJECTION_CHUNK`] segments, for [`project_on_polyline_chunked`].
+pub fn polyline_chunks(pts: &[Point]) -> Vec<(Point, Point)> {
+    let nseg = pts.len().saturating_sub(1);
+    (0..nseg)
+        .step_by(PROJECTION_CHUNK)
+        .map(|a| bounds(&pts[a..=(a + PROJECTION_CHUNK).min(nseg)]))
+        .collect()
+}
+
+/// Same result as [`project_on_polyline`], visiting only the chunks whose bounds can hold a
+/// nearer point: O(chunks + chunk size) instead of O(vertices) on long paths.
+pub fn project_on_polyline_chunked(pts: &[Point], cum: &[f64], chunks: &[(Point, Point)], p: Point) -> Projection {
+    project_on_polyline_range(pts, cum, chunks, p, 0, pts.len().saturating_sub(1))
+}
+
+/// The projection restricted to segments `seg_lo..seg_hi`, with the chunk pruning of
+/// [`project_on_polyline_chunked`].
+pub fn project_on_polyline_range(
+    pts: &[Point],
+    cum: &[f64],
+    chunks: &[(Point, Point)],
+    p: Point,
+    seg_lo: usize,
+    seg_hi: usize,
+) -> Projection {
+    let nseg = pts.len().saturating_sub(1);
+    let seg_hi = seg_hi.min(nseg);
+    if chunks.is_empty() || seg_lo >= seg_hi {
+        return project_on_polyline(pts, cum, p);
+    }
+    let lb2 = |(lo, hi): &(Point, Point)| {
+        let dx = (lo.x - p.x).max(p.x - hi.x).max(0.0);
+        let dy = (lo.y - p.y).max(p.y - hi.y).max(0.0);
+        dx * dx + dy * dy
+    };
+    let (c_lo, c_hi) = (seg_lo / PROJECTION_CHUNK, (seg_hi - 1) / PROJECTION_CHUNK + 1);
+    let range = |c: usize| ((c * PROJECTION_CHUNK).max(seg_lo), ((c + 1) * PROJECTION_CHUNK).min(seg_hi));
+    let first = (c_lo..c_hi.min(chunks.len())).min_by(|a, b| lb2(&chunks[*a]).total_cmp(&lb2(&chunks[*b]))).unwrap_or(c_lo);
+    let mut best = (f64::INFINITY, usize::MAX, pts[0], 0.0);
+    let (a, b) = range(first);
+    scan_segments(pts, p, a, b, &mut best);
+    for c in c_lo..c_hi.min(chunks.len()) {
+        if c != first && lb2(&chunks[c]) <= best.0 {
+            let (a, b) = range(c);
+            scan_segments(pts, p, a, b, &mut best);
         }
     }
-    best
+    finish_projection(pts, cum, p, best)
+}
+
+/// Scans segments `a..b`, keeping (squared distance, segment, point, t) of the nearest; ties
+/// go to the lower segment index.
+fn scan_segments(pts: &[Point], p: Point, a: usize, b: usize, best: &mut (f64, usize, Point, f64)) {
+    for i in a..b {
+        let (q, t) = closest_on_segment(p, pts[i], pts[i + 1]);
+        let d2 = q.distance_squared(p);
+        if d2 < best.0 || (d2 == best.0 && i < best.1) {
+            *best = (d2, i, q, t);
+        }
+    }
+}
+
+fn finish_projection(
+    pts: &[Point],
+    cum: &[f64],
+    p: Point,
+    best: (f64, usize, Point, f64),
+) -> Projection {
+    let (d2, i, q, t) = best;
+    if i == usize::MAX {
+        return Projection { s: 0.0, point: pts[0], distance: pts[0].distance(p), segment: 0 };
+    }
+    Projection { s: cum[i] + t * (cum[i + 1] - cum[i]), point: q, distance: d2.sqrt(), segment: i }
 }
 
 /// Point at arc length `s` (clamped to the polyline) and the heading of the segment there.
@@ -308,6 +376,31 @@ mod tests {
     }
 
     proptest! {
+        #[test]
+        fn chunked_projection_equals_the_linear_scan(
+            steps in proptest::collection::vec((-3.0f64..3.0, -3.0f64..3.0), 1..120),
+            px in -60.0f64..60.0, py in -60.0f64..60.0,
+        ) {
+            let mut pts = vec![DVec2::ZERO];
+            for (dx, dy) in steps {
+                let last = *pts.last().unwrap();
+                pts.push(last + DVec2::new(dx + 0.5, dy));
+            }
+            let cum = cumulative_lengths(&pts);
+            let chunks = polyline_chunks(&pts);
+            let p = DVec2::new(px, py);
+            // Independent brute force over every segment.
+            let mut best = (f64::INFINITY, 0usize);
+            for i in 0..pts.len() - 1 {
+                let d = distance_to_segment(p, pts[i], pts[i + 1]);
+                if d < best.0 { best = (d, i); }
+            }
+            let a = project_on_polyline(&pts, &cum, p);
+            let b = project_on_polyline_chunked(&pts, &cum, &chunks, p);
+            prop_assert!((a.distance - best.0).abs() < 1e-9);
+            prop_assert_eq!(a, b);
+        }
+
         #[test]
         fn wrap_is_in_range(a in -1e4f64..1e4) {
             let w = wrap_angle(a);

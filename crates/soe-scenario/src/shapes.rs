@@ -105,6 +105,24 @@ pub struct CompoundShape {
 }
 
 impl CompoundShape {
+    /// Axis-aligned bounds of all pieces.
+    pub fn bounds(&self) -> (Point, Point) {
+        let mut lo = Point::splat(f64::INFINITY);
+        let mut hi = Point::splat(f64::NEG_INFINITY);
+        for p in &self.parts {
+            let (a, b) = p.bounds();
+            lo = lo.min(a);
+            hi = hi.max(b);
+        }
+        (lo, hi)
+    }
+    /// A cheap lower bound of [`CompoundShape::distance`] from the bounds alone.
+    pub fn distance_lower_bound(&self, other: &CompoundShape) -> f64 {
+        let ((alo, ahi), (blo, bhi)) = (self.bounds(), other.bounds());
+        let dx = (blo.x - ahi.x).max(alo.x - bhi.x).max(0.0);
+        let dy = (blo.y - ahi.y).max(alo.y - bhi.y).max(0.0);
+        dx.hypot(dy)
+    }
     /// Whether any piece of `self` meets any piece of `other`.
     pub fn intersects(&self, other: &CompoundShape) -> bool {
         self.parts.iter().any(|a| other.parts.iter().any(|b| a.intersects(b)))
@@ -132,30 +150,51 @@ pub struct Corridor {
     half_width: f64,
     lo: Point,
     hi: Point,
+    /// Padded bounds of runs of `CHUNK` segments, to skip most segments of a long corridor.
+    chunks: Vec<(Point, Point, usize, usize)>,
 }
+
+const CHUNK: usize = 8;
 
 impl Corridor {
     /// A corridor along `pts`.
     pub fn new(pts: Vec<Point>, half_width: f64) -> Self {
         let (lo, hi) = bounds(&pts);
         let pad = Point::splat(half_width);
-        Self { pts, half_width, lo: lo - pad, hi: hi + pad }
+        let nseg = pts.len().saturating_sub(1);
+        let chunks = (0..nseg)
+            .step_by(CHUNK)
+            .map(|start| {
+                let end = (start + CHUNK).min(nseg);
+                let (clo, chi) = bounds(&pts[start..=end]);
+                (clo - pad, chi + pad, start, end)
+            })
+            .collect();
+        Self { pts, half_width, lo: lo - pad, hi: hi + pad, chunks }
     }
 
     /// Whether any piece of `shape` comes within the half width of the centre polyline.
     pub fn meets(&self, shape: &CompoundShape) -> bool {
+        let apart = |plo: Point, phi: Point, lo: Point, hi: Point| {
+            phi.x < lo.x || plo.x > hi.x || phi.y < lo.y || plo.y > hi.y
+        };
         shape.parts.iter().any(|part| {
             let (plo, phi) = part.bounds();
-            if phi.x < self.lo.x || plo.x > self.hi.x || phi.y < self.lo.y || plo.y > self.hi.y {
+            if apart(plo, phi, self.lo, self.hi) {
                 return false;
             }
-            self.pts.windows(2).any(|w| {
-                let (slo, shi) =
-                    (w[0].min(w[1]) - self.half_width, w[0].max(w[1]) + self.half_width);
-                if phi.x < slo.x || plo.x > shi.x || phi.y < slo.y || plo.y > shi.y {
+            self.chunks.iter().any(|&(clo, chi, start, end)| {
+                if apart(plo, phi, clo, chi) {
                     return false;
                 }
-                part.distance_to_segment(w[0], w[1]) <= self.half_width
+                (start..end).any(|i| {
+                    let (a, b) = (self.pts[i], self.pts[i + 1]);
+                    let pad = Point::splat(self.half_width);
+                    if apart(plo, phi, a.min(b) - pad, a.max(b) + pad) {
+                        return false;
+                    }
+                    part.distance_to_segment(a, b) <= self.half_width
+                })
             })
         })
     }

@@ -55,7 +55,7 @@ impl IdmParameters {
         let s_star = self.min_gap_to_lead_agent
             + v * self.headway_time
             + v * (v - v_lead) / (2.0 * (self.accel_max * self.decel_max).sqrt());
-        let free = if v0 > 0.0 { (v / v0).powf(self.exponent) } else { 1.0 };
+        let free = if v0 > 0.0 { pow_exponent(v / v0, self.exponent) } else { 1.0 };
         (self.accel_max * (1.0 - free - (s_star / s).powi(2)))
             .clamp(-self.decel_max, self.accel_max)
     }
@@ -96,12 +96,11 @@ impl RailPath {
     fn slice(&self, s0: f64, s1: f64) -> Vec<Point> {
         let total = self.length();
         let (s0, s1) = (s0.clamp(0.0, total), s1.clamp(0.0, total));
-        let mut out = vec![self.pose_at(s0).point()];
-        for (p, c) in self.pts.iter().zip(&self.cum) {
-            if *c > s0 && *c < s1 {
-                out.push(*p);
-            }
-        }
+        let a = self.cum.partition_point(|&c| c <= s0);
+        let b = self.cum.partition_point(|&c| c < s1).max(a);
+        let mut out = Vec::with_capacity(b - a + 2);
+        out.push(self.pose_at(s0).point());
+        out.extend_from_slice(&self.pts[a..b]);
         out.push(self.pose_at(s1).point());
         out
     }
@@ -170,6 +169,21 @@ enum Occupant {
     Ego,
     Agent(usize),
     Other,
+}
+
+type Candidate<'s> = (f64, usize, &'s CompoundShape, Occupant);
+
+fn offer_candidate<'s>(
+    corridor: &Corridor,
+    geometry: &CompoundShape,
+    shape: &'s CompoundShape,
+    who: Occupant,
+    order: usize,
+    cands: &mut Vec<Candidate<'s>>,
+) {
+    if corridor.meets(shape) {
+        cands.push((geometry.distance_lower_bound(shape), order, shape, who));
+    }
 }
 
 impl IdmAgents {
@@ -354,33 +368,43 @@ impl IdmAgents {
             let corridor_end = a.path.length().min(a.progress + CORRIDOR_LOOKAHEAD);
             let corridor = Corridor::new(a.path.slice(a.progress, corridor_end), a.width / 2.0);
             let heading = a.pose().heading;
-            let mut lead: Option<(f64, f64)> = None;
-            let mut consider = |shape: &CompoundShape, who: Occupant, agents: &[IdmAgent]| {
-                if !corridor.meets(shape) {
-                    return;
+            // Occupants meeting the corridor, nearest (by a bounds lower bound) first; exact
+            // distances only until the bound exceeds the best found. Ties go to the earlier
+            // occupant in the fixed order ego, agents, open-loop objects, stop lines.
+            let mut cands: Vec<Candidate<'_>> = Vec::new();
+            let offer = |shape, who, order, cands: &mut Vec<_>| {
+                offer_candidate(&corridor, &a.geometry, shape, who, order, cands)
+            };
+            offer(&ego_shape, Occupant::Ego, 0, &mut cands);
+            for (j, other) in self.agents.iter().enumerate() {
+                if j != idx {
+                    offer(&other.geometry, Occupant::Agent(j), 1 + j, &mut cands);
+                }
+            }
+            let base = 1 + self.agents.len();
+            for (k, s) in open_loop.iter().chain(stop_lines.iter()).enumerate() {
+                offer(s, Occupant::Other, base + k, &mut cands);
+            }
+            cands.sort_by(|x, y| x.0.total_cmp(&y.0).then(x.1.cmp(&y.1)));
+            let mut best: Option<(f64, usize, f64)> = None;
+            for (lb, order, shape, who) in cands {
+                if best.is_some_and(|(d, _, _)| lb > d) {
+                    break;
                 }
                 let d = a.geometry.distance(shape);
-                if lead.is_some_and(|(best, _)| best <= d) {
-                    return;
+                if best.is_some_and(|(bd, bo, _)| (bd, bo) <= (d, order)) {
+                    continue;
                 }
                 let v = match who {
                     Occupant::Ego => ego_speed * (ego.pose.heading - heading).cos(),
                     Occupant::Agent(j) => {
-                        agents[j].velocity * (agents[j].pose().heading - heading).cos()
+                        self.agents[j].velocity * (self.agents[j].pose().heading - heading).cos()
                     }
                     Occupant::Other => 0.0,
                 };
-                lead = Some((d, v));
-            };
-            consider(&ego_shape, Occupant::Ego, &self.agents);
-            for (j, other) in self.agents.iter().enumerate() {
-                if j != idx {
-                    consider(&other.geometry, Occupant::Agent(j), &self.agents);
-                }
+                best = Some((d, order, v));
             }
-            for s in open_loop.iter().chain(stop_lines.iter()) {
-                consider(s, Occupant::Other, &self.agents);
-            }
+            let lead = best.map(|(d, _, v)| (d, v));
             let end_limit =
                 a.route.back().and_then(|&s| map.segments[s].speed_limit).filter(|v| *v > 0.0);
             if let Some(v) = end_limit {
@@ -409,3 +433,8 @@ impl IdmAgents {
 
 #[cfg(test)]
 mod tests;
+
+/// `x^e`, through `powi` for the integer exponents IDM uses (4 and 10): several times faster.
+fn pow_exponent(x: f64, e: f64) -> f64 {
+    if e.fract() == 0.0 && e.abs() < 64.0 { x.powi(e as i32) } else { x.powf(e) }
+}
