@@ -2,6 +2,7 @@
 
 mod ci;
 mod pipeline;
+mod render;
 mod sim;
 
 use anyhow::Result;
@@ -23,6 +24,8 @@ enum Cmd {
     Sim(sim::SimArgs),
     /// Run the pipeline on a profile (today: scenario generation and the rule-based baselines).
     Pipeline(pipeline::PipelineArgs),
+    /// Bird's-eye render of a scenario or a SimLog: PNG at one time, GIF of the whole run.
+    Render(render::RenderArgs),
     /// rustfmt --check, clippy -D warnings and the workspace tests, as CI runs them.
     Ci,
 }
@@ -38,6 +41,7 @@ fn main() -> Result<()> {
     match Cli::parse().cmd {
         Cmd::Sim(a) => sim::run(&a),
         Cmd::Pipeline(a) => pipeline::run(&a),
+        Cmd::Render(a) => render::run(&a),
         Cmd::Ci => ci::run(),
     }
 }
