@@ -31,15 +31,21 @@ pub struct RenderArgs {
 pub fn run(a: &RenderArgs) -> Result<()> {
     let scenario = io::load_scenario(&a.scenario)?;
     let log = a.simlog.as_deref().map(io::load_simlog).transpose()?;
-    if let (Some(l), Some(p)) = (&log, &a.simlog) {
-        if l.scenario_id != scenario.id {
-            bail!("{}: SimLog is of scenario '{}', not '{}'", p.display(), l.scenario_id, scenario.id);
-        }
+    if let (Some(l), Some(p)) = (&log, &a.simlog)
+        && l.scenario_id != scenario.id
+    {
+        bail!("{}: SimLog is of scenario '{}', not '{}'", p.display(), l.scenario_id, scenario.id);
     }
     if let Some(dir) = a.out.parent().filter(|d| !d.as_os_str().is_empty()) {
-        std::fs::create_dir_all(dir).with_context(|| format!("{}: cannot create", dir.display()))?;
+        std::fs::create_dir_all(dir)
+            .with_context(|| format!("{}: cannot create", dir.display()))?;
     }
-    let opts = RenderOptions { width_px: a.size, height_px: a.size, px_per_m: a.px_per_m, ..RenderOptions::default() };
+    let opts = RenderOptions {
+        width_px: a.size,
+        height_px: a.size,
+        px_per_m: a.px_per_m,
+        ..RenderOptions::default()
+    };
     match a.out.extension().and_then(|e| e.to_str()) {
         Some("png") => render_png(&scenario, log.as_ref(), a.t, &a.out, &opts)?,
         Some("gif") => render_gif(&scenario, log.as_ref(), &a.out, &opts)?,

@@ -86,7 +86,9 @@ impl View {
     }
     fn visible(&self, pts: &[Point]) -> bool {
         let half = Point::new(self.w, self.h) / (2.0 * self.px_per_m) + Point::splat(5.0);
-        pts.iter().any(|p| (p.x - self.center.x).abs() < half.x * 3.0 && (p.y - self.center.y).abs() < half.y * 3.0)
+        pts.iter().any(|p| {
+            (p.x - self.center.x).abs() < half.x * 3.0 && (p.y - self.center.y).abs() < half.y * 3.0
+        })
     }
 }
 
@@ -110,7 +112,12 @@ fn draw_frame<DB: DrawingBackend>(
     opts: &RenderOptions,
 ) -> Result<(), String> {
     let veh = VehicleParameters::pacifica();
-    let view = View { center: veh.center_pose(frame.ego).point(), px_per_m: opts.px_per_m, w: opts.width_px as f64, h: opts.height_px as f64 };
+    let view = View {
+        center: veh.center_pose(frame.ego).point(),
+        px_per_m: opts.px_per_m,
+        w: opts.width_px as f64,
+        h: opts.height_px as f64,
+    };
     let e = |x: DrawingAreaErrorKind<DB::ErrorType>| x.to_string();
     area.fill(&BACKGROUND).map_err(e)?;
     let map = &scenario.map;
@@ -124,7 +131,9 @@ fn draw_frame<DB: DrawingBackend>(
         .lanes
         .iter()
         .map(|l| (l.roadblock, &l.left_boundary, &l.right_boundary, &l.centerline, None))
-        .chain(map.lane_connectors.iter().map(|c| (c.roadblock, &c.left_boundary, &c.right_boundary, &c.centerline, Some(c.id))));
+        .chain(map.lane_connectors.iter().map(|c| {
+            (c.roadblock, &c.left_boundary, &c.right_boundary, &c.centerline, Some(c.id))
+        }));
     let mut centerlines = Vec::new();
     for (rb, left, right, center, connector) in lane_polys {
         if !view.visible(center) {
@@ -138,7 +147,9 @@ fn draw_frame<DB: DrawingBackend>(
             area.draw(&PathElement::new(view.pts(left), BOUNDARY.stroke_width(1))).map_err(e)?;
             area.draw(&PathElement::new(view.pts(right), BOUNDARY.stroke_width(1))).map_err(e)?;
         }
-        let light = connector.and_then(|id| frame.lights.iter().find(|(c, _)| *c == id)).and_then(|(_, s)| light_colour(*s));
+        let light = connector
+            .and_then(|id| frame.lights.iter().find(|(c, _)| *c == id))
+            .and_then(|(_, s)| light_colour(*s));
         centerlines.push((center.clone(), light));
     }
     for cw in &map.crosswalks {
@@ -159,13 +170,18 @@ fn draw_frame<DB: DrawingBackend>(
         area.draw(&PathElement::new(view.pts(center), style)).map_err(e)?;
     }
     for c in &map.lane_connectors {
-        let Some(colour) = frame.lights.iter().find(|(id, _)| *id == c.id).and_then(|(_, s)| light_colour(*s)) else { continue };
+        let Some(colour) =
+            frame.lights.iter().find(|(id, _)| *id == c.id).and_then(|(_, s)| light_colour(*s))
+        else {
+            continue;
+        };
         for sl in map.stop_lines.iter().filter(|s| c.stop_lines.contains(&s.id)) {
             area.draw(&Polygon::new(view.pts(&sl.polygon), colour.filled())).map_err(e)?;
         }
     }
     if expert_path.len() > 1 {
-        area.draw(&PathElement::new(view.pts(expert_path), EXPERT.mix(0.6).stroke_width(2))).map_err(e)?;
+        area.draw(&PathElement::new(view.pts(expert_path), EXPERT.mix(0.6).stroke_width(2)))
+            .map_err(e)?;
     }
     for a in &frame.agents {
         let corners = box_corners(a.pose, a.length, a.width);
@@ -175,39 +191,69 @@ fn draw_frame<DB: DrawingBackend>(
         let colour = agent_colour(a.agent_type);
         area.draw(&Polygon::new(view.pts(&corners), colour.filled())).map_err(e)?;
         let nose = a.pose.forward(a.length / 2.0).point();
-        area.draw(&PathElement::new(view.pts(&[a.pose.point(), nose]), WHITE.stroke_width(2))).map_err(e)?;
+        area.draw(&PathElement::new(view.pts(&[a.pose.point(), nose]), WHITE.stroke_width(2)))
+            .map_err(e)?;
     }
     if let Some(traj) = frame.step.and_then(|s| s.trajectory.as_ref()) {
-        let colour = frame.step.and_then(|s| s.expert_index).map_or(PLAN, |i| EXPERT_COLOURS[i as usize % EXPERT_COLOURS.len()]);
+        let colour = frame
+            .step
+            .and_then(|s| s.expert_index)
+            .map_or(PLAN, |i| EXPERT_COLOURS[i as usize % EXPERT_COLOURS.len()]);
         let pts: Vec<Point> = traj.points.iter().map(|p| p.pose.point()).collect();
         area.draw(&PathElement::new(view.pts(&pts), colour.stroke_width(3))).map_err(e)?;
     }
     let ego_box = veh.footprint(frame.ego);
     area.draw(&Polygon::new(view.pts(&ego_box), EGO.filled())).map_err(e)?;
     let nose = frame.ego.forward(veh.front_length).point();
-    area.draw(&PathElement::new(view.pts(&[frame.ego.point(), nose]), WHITE.stroke_width(2))).map_err(e)?;
+    area.draw(&PathElement::new(view.pts(&[frame.ego.point(), nose]), WHITE.stroke_width(2)))
+        .map_err(e)?;
     Ok(())
 }
 
-fn frame_at<'a>(scenario: &Scenario, log: Option<&'a SimLog>, iteration: usize) -> Result<Frame<'a>, ReportError> {
+fn frame_at<'a>(
+    scenario: &Scenario,
+    log: Option<&'a SimLog>,
+    iteration: usize,
+) -> Result<Frame<'a>, ReportError> {
     match log {
         Some(l) => {
             let step = l.steps.get(iteration).ok_or_else(|| {
-                ReportError::Invalid(format!("iteration {iteration} is beyond the {} simulated steps of {}", l.steps.len(), l.scenario_id))
+                ReportError::Invalid(format!(
+                    "iteration {iteration} is beyond the {} simulated steps of {}",
+                    l.steps.len(),
+                    l.scenario_id
+                ))
             })?;
-            Ok(Frame { ego: step.ego.pose, agents: step.agents.clone(), lights: step.traffic_lights.clone(), step: Some(step) })
+            Ok(Frame {
+                ego: step.ego.pose,
+                agents: step.agents.clone(),
+                lights: step.traffic_lights.clone(),
+                step: Some(step),
+            })
         }
         None => {
             let k = scenario.log_index(iteration);
             let ego = scenario.ego.get(k).ok_or_else(|| {
-                ReportError::Invalid(format!("iteration {iteration} is beyond the {} iterations of {}", scenario.num_iterations(), scenario.id))
+                ReportError::Invalid(format!(
+                    "iteration {iteration} is beyond the {} iterations of {}",
+                    scenario.num_iterations(),
+                    scenario.id
+                ))
             })?;
             let agents = scenario
                 .agents
                 .iter()
                 .filter_map(|t| {
                     let s = t.states.get(k).copied().flatten()?;
-                    Some(ObservedAgent { track_id: t.id, agent_type: t.agent_type, pose: s.pose(), length: t.length, width: t.width, vx: s.vx, vy: s.vy })
+                    Some(ObservedAgent {
+                        track_id: t.id,
+                        agent_type: t.agent_type,
+                        pose: s.pose(),
+                        length: t.length,
+                        width: t.width,
+                        vx: s.vx,
+                        vy: s.vy,
+                    })
                 })
                 .collect();
             Ok(Frame { ego: ego.pose, agents, lights: scenario.lights_at(k), step: None })
@@ -216,11 +262,20 @@ fn frame_at<'a>(scenario: &Scenario, log: Option<&'a SimLog>, iteration: usize) 
 }
 
 fn expert_path(scenario: &Scenario) -> Vec<Point> {
-    scenario.ego[scenario.t0_index.min(scenario.ego.len())..].iter().map(|e| e.pose.point()).collect()
+    scenario.ego[scenario.t0_index.min(scenario.ego.len())..]
+        .iter()
+        .map(|e| e.pose.point())
+        .collect()
 }
 
 /// Renders the scenario (or the simulation in `log`) at `t_s` seconds after t0 into a PNG.
-pub fn render_png(scenario: &Scenario, log: Option<&SimLog>, t_s: f64, out: &Path, opts: &RenderOptions) -> Result<(), ReportError> {
+pub fn render_png(
+    scenario: &Scenario,
+    log: Option<&SimLog>,
+    t_s: f64,
+    out: &Path,
+    opts: &RenderOptions,
+) -> Result<(), ReportError> {
     if !t_s.is_finite() || t_s < 0.0 {
         return Err(ReportError::Invalid(format!("time {t_s} s is not a time after t0")));
     }
@@ -232,7 +287,12 @@ pub fn render_png(scenario: &Scenario, log: Option<&SimLog>, t_s: f64, out: &Pat
 }
 
 /// Renders the whole run (every `stride`-th iteration) as an animated GIF.
-pub fn render_gif(scenario: &Scenario, log: Option<&SimLog>, out: &Path, opts: &RenderOptions) -> Result<(), ReportError> {
+pub fn render_gif(
+    scenario: &Scenario,
+    log: Option<&SimLog>,
+    out: &Path,
+    opts: &RenderOptions,
+) -> Result<(), ReportError> {
     let n = match log {
         Some(l) => l.steps.len(),
         None => scenario.num_iterations(),

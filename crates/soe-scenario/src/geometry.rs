@@ -174,7 +174,12 @@ pub fn polyline_chunks(pts: &[Point]) -> Vec<(Point, Point)> {
 
 /// Same result as [`project_on_polyline`], visiting only the chunks whose bounds can hold a
 /// nearer point: O(chunks + chunk size) instead of O(vertices) on long paths.
-pub fn project_on_polyline_chunked(pts: &[Point], cum: &[f64], chunks: &[(Point, Point)], p: Point) -> Projection {
+pub fn project_on_polyline_chunked(
+    pts: &[Point],
+    cum: &[f64],
+    chunks: &[(Point, Point)],
+    p: Point,
+) -> Projection {
     project_on_polyline_range(pts, cum, chunks, p, 0, pts.len().saturating_sub(1))
 }
 
@@ -199,13 +204,16 @@ pub fn project_on_polyline_range(
         dx * dx + dy * dy
     };
     let (c_lo, c_hi) = (seg_lo / PROJECTION_CHUNK, (seg_hi - 1) / PROJECTION_CHUNK + 1);
-    let range = |c: usize| ((c * PROJECTION_CHUNK).max(seg_lo), ((c + 1) * PROJECTION_CHUNK).min(seg_hi));
-    let first = (c_lo..c_hi.min(chunks.len())).min_by(|a, b| lb2(&chunks[*a]).total_cmp(&lb2(&chunks[*b]))).unwrap_or(c_lo);
+    let range =
+        |c: usize| ((c * PROJECTION_CHUNK).max(seg_lo), ((c + 1) * PROJECTION_CHUNK).min(seg_hi));
+    let first = (c_lo..c_hi.min(chunks.len()))
+        .min_by(|a, b| lb2(&chunks[*a]).total_cmp(&lb2(&chunks[*b])))
+        .unwrap_or(c_lo);
     let mut best = (f64::INFINITY, usize::MAX, pts[0], 0.0);
     let (a, b) = range(first);
     scan_segments(pts, p, a, b, &mut best);
-    for c in c_lo..c_hi.min(chunks.len()) {
-        if c != first && lb2(&chunks[c]) <= best.0 {
+    for (c, chunk) in chunks.iter().enumerate().take(c_hi).skip(c_lo) {
+        if c != first && lb2(chunk) <= best.0 {
             let (a, b) = range(c);
             scan_segments(pts, p, a, b, &mut best);
         }
