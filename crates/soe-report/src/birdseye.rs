@@ -308,3 +308,43 @@ pub fn render_gif(
     }
     Ok(())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use soe_scenario::builder;
+
+    fn pixel(path: &Path, x: u32, y: u32) -> [u8; 3] {
+        let decoder = png::Decoder::new(std::io::BufReader::new(std::fs::File::open(path).unwrap()));
+        let mut reader = decoder.read_info().unwrap();
+        let mut buf = vec![0; reader.output_buffer_size()];
+        let info = reader.next_frame(&mut buf).unwrap();
+        let bpp = info.color_type.samples();
+        let i = (y as usize * info.width as usize + x as usize) * bpp;
+        [buf[i], buf[i + 1], buf[i + 2]]
+    }
+
+    #[test]
+    fn png_shows_the_ego_at_the_centre_and_the_lead_ahead() {
+        let s = builder::straight_road_scenario();
+        let dir = std::env::temp_dir().join(format!("soe-render-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let out = dir.join("t0.png");
+        let opts = RenderOptions::default();
+        render_png(&s, None, 0.0, &out, &opts).unwrap();
+        // The view is centred on the ego's box centre: just beside its heading tick, ego blue.
+        assert_eq!(pixel(&out, 400, 405), [EGO.0, EGO.1, EGO.2]);
+        // The lead vehicle's centre is 30 m ahead of the ego's rear axle (+x is right).
+        let lead_dx = (s.agents[0].states[s.t0_index].unwrap().x - s.ego[s.t0_index].pose.x - 1.461) * opts.px_per_m;
+        let c = agent_colour(AgentType::Vehicle);
+        assert_eq!(pixel(&out, (400.0 + lead_dx).round() as u32, 405), [c.0, c.1, c.2]);
+        // Far off the road: background.
+        assert_eq!(pixel(&out, 400, 20), [BACKGROUND.0, BACKGROUND.1, BACKGROUND.2]);
+        let gif = dir.join("run.gif");
+        render_gif(&s, None, &gif, &RenderOptions { stride: 30, ..opts }).unwrap();
+        let bytes = std::fs::read(&gif).unwrap();
+        assert!(bytes.starts_with(b"GIF89a") && bytes.len() > 1000);
+        assert!(render_png(&s, None, 99.0, &out, &opts).is_err(), "a time past the scenario must be refused");
+        std::fs::remove_dir_all(&dir).ok();
+    }
+}
