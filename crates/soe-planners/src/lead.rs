@@ -2,7 +2,6 @@
 //! red-light connectors on the path, reduced to (gap, speed along the path).
 
 use crate::route_path::RoutePath;
-use soe_scenario::geometry::box_corners;
 use soe_scenario::{LaneId, LightStatus, MapIndex, ObservedAgent};
 
 /// The nearest obstacle ahead: gap from the ego's front bumper to its rear, and its speed
@@ -54,20 +53,17 @@ pub fn find_lead(
         if pr.distance - 0.5 * a.length.hypot(a.width) > half_width {
             continue;
         }
-        // Lateral clearance from the corners, so long or turning boxes count when they reach in.
-        let corners = box_corners(a.pose, a.length, a.width);
-        let mut min_lat = f64::INFINITY;
-        let mut min_s = f64::INFINITY;
-        for c in corners {
-            let q = path.project_window(c, pr.s - reach, pr.s + reach);
-            min_lat = min_lat.min(q.distance);
-            min_s = min_s.min(q.s);
-        }
-        let inside_center = pr.distance < a.width / 2.0 + half_width;
-        if min_lat > half_width && !inside_center {
+        // Extent of the box along and across the path at the projection (exact on straight
+        // stretches): long or turning boxes count when they reach into the corridor.
+        let along = path.pose_at(pr.s);
+        let rel = soe_scenario::angle_diff(a.pose.heading, along.heading);
+        let (sin, cos) = (rel.sin().abs(), rel.cos().abs());
+        let min_s = pr.s - (cos * a.length + sin * a.width) / 2.0;
+        let min_lat = pr.distance - (sin * a.length + cos * a.width) / 2.0;
+        if min_lat > half_width {
             continue;
         }
-        let dir = path.pose_at(pr.s).direction();
+        let dir = along.direction();
         let speed = (a.vx * dir.x + a.vy * dir.y).max(0.0);
         offer((min_s - s_front).max(0.0), speed);
     }
