@@ -1,0 +1,41 @@
+//! Feature builders for soe's learned planners, independent of any tensor library: a
+//! bird's-eye raster (RasterCnn) and PlanTF-like vector tokens (PlanTf), both in the ego
+//! rear-axle frame (x forward, y left), plus training samples cut from expert logs with
+//! PlanTF's state-perturbation augmentation.
+//!
+//! Everything here is f32 (tensor data) computed from f64 geometry; buffers are flat `Vec<f32>`
+//! in row-major order with their shapes documented, ready for `TensorData::new`.
+#![deny(missing_docs)]
+
+pub mod frame;
+pub mod raster;
+pub mod sample;
+pub mod scene;
+pub mod vector;
+
+pub use frame::EgoFrame;
+pub use raster::{RasterConfig, RasterFeatures, build_raster};
+pub use sample::{SampleConfig, TrainingSample, samples_from_scenario};
+pub use scene::SceneView;
+pub use vector::{VectorConfig, VectorFeatures, build_vector};
+
+/// Errors of feature building.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum FeatureError {
+    /// The scene has no current ego state.
+    #[error("scene has no ego history")]
+    NoEgo,
+    /// A non-finite value reached the features.
+    #[error("non-finite value in {0}")]
+    NonFinite(&'static str),
+    /// A log index out of range.
+    #[error("log index {index} leaves no room for {need} samples in a log of {len}")]
+    OutOfRange {
+        /// The requested index.
+        index: usize,
+        /// How many samples around it are needed.
+        need: usize,
+        /// Log length.
+        len: usize,
+    },
+}
