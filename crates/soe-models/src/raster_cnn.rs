@@ -1,0 +1,131 @@
+//! RasterCnn: a small residual CNN over soe-features' raster, regressing future rear-axle
+//! poses (nuPlan's raster model, planners.md section 2, sized for a CPU; the ego's speed and
+//! acceleration join the head because a single raster frame carries no motion of the ego).
+
+use burn::nn::conv::{Conv2d, Conv2dConfig};
+use burn::nn::pool::{AdaptiveAvgPool2d, AdaptiveAvgPool2dConfig};
+use burn::nn::{BatchNorm, BatchNormConfig, Linear, LinearConfig, PaddingConfig2d};
+use burn::prelude::*;
+use burn::tensor::activation::relu;
+use serde::{Deserialize, Serialize};
+
+/// RasterCnn sizes.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RasterCnnConfig {
+    /// Raster channels.
+    pub in_channels: usize,
+    /// Channel widths of the stem and the three down-sampling stages.
+    pub widths: [usize; 4],
+    /// Hidden width of the head.
+    pub head_hidden: usize,
+    /// Output poses.
+    pub future_steps: usize,
+}
+
+impl Default for RasterCnnConfig {
+    fn default() -> Self {
+        Self { in_channels: 7, widths: [16, 32, 64, 96], head_hidden: 256, future_steps: 16 }
+    }
+}
+
+/// Conv 3x3 + BatchNorm.
+#[derive(Module, Debug)]
+pub struct ConvBn {
+    conv: Conv2d,
+    bn: BatchNorm,
+}
+
+impl ConvBn {
+    fn new(c_in: usize, c_out: usize, stride: usize, k: usize, device: &Device) -> Self {
+        let pad = k / 2;
+        Self {
+            conv: Conv2dConfig::new([c_in, c_out], [k, k])
+                .with_stride([stride, stride])
+                .with_padding(PaddingConfig2d::Explicit(pad, pad, pad, pad))
+                .with_bias(false)
+                .init(device),
+            bn: BatchNormConfig::new(c_out).init(device),
+        }
+    }
+    fn forward(&self, x: Tensor<4>) -> Tensor<4> {
+        self.bn.forward(self.conv.forward(x))
+    }
+}
+
+/// A basic residual block (two 3x3 convs), down-sampling with a 1x1 shortcut when needed.
+#[derive(Module, Debug)]
+pub struct ResBlock {
+    a: ConvBn,
+    b: ConvBn,
+    shortcut: Option<ConvBn>,
+}
+
+impl ResBlock {
+    fn new(c_in: usize, c_out: usize, stride: usize, device: &Device) -> Self {
+        let shortcut =
+            (stride != 1 || c_in != c_out).then(|| ConvBn::new(c_in, c_out, stride, 1, device));
+        Self {
+            a: ConvBn::new(c_in, c_out, stride, 3, device),
+            b: ConvBn::new(c_out, c_out, 1, 3, device),
+            shortcut,
+        }
+    }
+    fn forward(&self, x: Tensor<4>) -> Tensor<4> {
+        let y = self.b.forward(relu(self.a.forward(x.clone())));
+        let s = match &self.shortcut {
+            Some(c) => c.forward(x),
+            None => x,
+        };
+        relu(y + s)
+    }
+}
+
+/// The network.
+#[derive(Module, Debug)]
+pub struct RasterCnn {
+    stem: ConvBn,
+    blocks: Vec<ResBlock>,
+    pool: AdaptiveAvgPool2d,
+    fc1: Linear,
+    fc2: Linear,
+    future_steps: usize,
+}
+
+/// Ego scalars fed to the head: speed, acceleration.
+pub const RASTER_EGO_FEATURES: usize = 2;
+
+impl RasterCnnConfig {
+    /// Builds the network (parameters are created lazily on `device`).
+    pub fn init(&self, device: &Device) -> RasterCnn {
+        let w = self.widths;
+        let blocks = vec![
+            ResBlock::new(w[0], w[0], 1, device),
+            ResBlock::new(w[0], w[1], 2, device),
+            ResBlock::new(w[1], w[2], 2, device),
+            ResBlock::new(w[2], w[3], 2, device),
+        ];
+        RasterCnn {
+            stem: ConvBn::new(self.in_channels, w[0], 2, 3, device),
+            blocks,
+            pool: AdaptiveAvgPool2dConfig::new([1, 1]).init(),
+            fc1: LinearConfig::new(w[3] + RASTER_EGO_FEATURES, self.head_hidden).init(device),
+            fc2: LinearConfig::new(self.head_hidden, self.future_steps * 3).init(device),
+            future_steps: self.future_steps,
+        }
+    }
+}
+
+impl RasterCnn {
+    /// `raster [B, C, H, W]`, `ego [B, 2]` -> poses `[B, steps, 3]` (x, y, heading).
+    pub fn forward(&self, raster: Tensor<4>, ego: Tensor<2>) -> Tensor<3> {
+        let mut x = relu(self.stem.forward(raster));
+        for b in &self.blocks {
+            x = b.forward(x);
+        }
+        let [batch, c, _, _] = x.dims();
+        let x = self.pool.forward(x).reshape([batch, c]);
+        let h = relu(self.fc1.forward(Tensor::cat(vec![x, ego], 1)));
+        self.fc2.forward(h).reshape([batch, self.future_steps, 3])
+    }
+}

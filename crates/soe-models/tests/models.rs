@@ -1,0 +1,127 @@
+//! Model shapes, parameter counts, that training reduces the loss, and global-norm clipping.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+use burn::module::Module;
+use burn::optim::GradientsParams;
+use burn::prelude::*;
+use soe_features::scene::LogObservations;
+use soe_features::{RasterConfig, VectorConfig, build_raster, build_vector};
+use soe_models::batch::{raster_batch, vector_batch};
+use soe_models::loss::{plantf_loss, raster_loss};
+use soe_models::optim::{OptimConfig, clip_global_norm, optimizer};
+use soe_models::{PlanTfConfig, RasterCnnConfig};
+use soe_scenario::{MapIndex, builder};
+
+#[test]
+fn raster_cnn_shapes_and_overfit() {
+    let device = Device::flex().autodiff();
+    device.seed(3);
+    let s = builder::straight_road_scenario();
+    let map = MapIndex::new(&s.map);
+    let obs = LogObservations::new(&s);
+    let rcfg = RasterConfig { size_px: 64, m_per_px: 1.0, history_frames: 1 };
+    let rasters: Vec<_> = [30usize, 40]
+        .iter()
+        .map(|&k| build_raster(&obs.scene(&s, &map, k, 20), &rcfg).unwrap())
+        .collect();
+    let items: Vec<_> = rasters.iter().map(|r| (r, [8.0f32, 0.0])).collect();
+    let (x, e) = raster_batch(&items, &device);
+    let cfg = RasterCnnConfig {
+        in_channels: rcfg.channels(),
+        widths: [8, 16, 16, 32],
+        head_hidden: 64,
+        future_steps: 16,
+    };
+    let mut model = cfg.init(&device);
+    let target = Tensor::<3>::from_data(
+        burn::tensor::TensorData::new(
+            (0..2 * 16 * 3).map(|i| (i % 7) as f32 * 0.5).collect::<Vec<f32>>(),
+            [2, 16, 3],
+        ),
+        &device,
+    );
+    let mut optim = optimizer(&model, &OptimConfig::default());
+    let first =
+        raster_loss(model.forward(x.clone(), e.clone()), target.clone()).into_scalar::<f32>();
+    assert_eq!(model.forward(x.clone(), e.clone()).dims(), [2, 16, 3]);
+    eprintln!("RasterCnn (test size) parameters: {}", model.num_params());
+    let mut last = first;
+    for _ in 0..40 {
+        let loss = raster_loss(model.forward(x.clone(), e.clone()), target.clone());
+        last = loss.clone().into_scalar::<f32>();
+        let mut grads = GradientsParams::from_grads(loss.backward(), &model);
+        clip_global_norm(&mut grads, &model, 5.0);
+        model = optim.step(3e-3, model, grads);
+    }
+    assert!(last < 0.5 * first, "loss {first} -> {last}");
+}
+
+#[test]
+fn plantf_shapes_and_overfit() {
+    let device = Device::flex().autodiff();
+    device.seed(4);
+    let s = builder::straight_road_scenario();
+    let map = MapIndex::new(&s.map);
+    let obs = LogObservations::new(&s);
+    let vcfg = VectorConfig {
+        max_agents: 4,
+        history_steps: 20,
+        max_polylines: 8,
+        polyline_points: 20,
+        map_radius: 60.0,
+    };
+    let feats: Vec<_> = [30usize, 40]
+        .iter()
+        .map(|&k| build_vector(&obs.scene(&s, &map, k, 20), &vcfg).unwrap())
+        .collect();
+    let refs: Vec<_> = feats.iter().collect();
+    let cfg = PlanTfConfig {
+        dim: 32,
+        layers: 1,
+        heads: 2,
+        modes: 3,
+        future_steps: 20,
+        ..PlanTfConfig::default()
+    };
+    let mut model = cfg.init(&device);
+    let input = vector_batch(&refs, vec![false; 12], &device);
+    let out = model.forward(input.clone());
+    assert_eq!(out.trajectories.dims(), [2, 3, 20, 4]);
+    assert_eq!(out.logits.dims(), [2, 3]);
+    assert_eq!(out.predictions.dims(), [2, 4, 20, 2]);
+    eprintln!("PlanTf (test size) parameters: {}", model.num_params());
+    let target: Vec<f32> =
+        (0..2 * 20).flat_map(|i| [0.8 * (i % 20 + 1) as f32, 0.0, 1.0, 0.0]).collect();
+    let target = Tensor::<3>::from_data(burn::tensor::TensorData::new(target, [2, 20, 4]), &device);
+    let at = Tensor::<4>::zeros([2, 4, 20, 2], &device);
+    let am = Tensor::<4>::ones([2, 4, 20, 1], &device);
+    let mut optim = optimizer(&model, &OptimConfig::default());
+    let first = plantf_loss(model.forward(input.clone()), target.clone(), at.clone(), am.clone())
+        .reg
+        .into_scalar::<f32>();
+    let mut last = first;
+    for _ in 0..40 {
+        let l = plantf_loss(model.forward(input.clone()), target.clone(), at.clone(), am.clone());
+        last = l.reg.clone().into_scalar::<f32>();
+        let grads = GradientsParams::from_grads(l.total.backward(), &model);
+        model = optim.step(3e-3, model, grads);
+    }
+    assert!(last < 0.5 * first, "regression loss {first} -> {last}");
+}
+
+#[test]
+fn global_norm_clipping_bounds_the_norm() {
+    let device = Device::flex().autodiff();
+    device.seed(5);
+    let model =
+        RasterCnnConfig { in_channels: 2, widths: [4, 4, 4, 4], head_hidden: 8, future_steps: 2 }
+            .init(&device);
+    let x = Tensor::<4>::ones([1, 2, 16, 16], &device) * 10.0;
+    let e = Tensor::<2>::ones([1, 2], &device) * 10.0;
+    let loss = model.forward(x, e).square().sum().reshape([1]) * 1000.0;
+    let mut grads = GradientsParams::from_grads(loss.backward(), &model);
+    let before = clip_global_norm(&mut grads, &model, 1.0);
+    assert!(before > 1.0, "test needs a large gradient, got {before}");
+    let after = clip_global_norm(&mut grads, &model, f64::INFINITY);
+    assert!((after - 1.0).abs() < 1e-3, "norm after clipping {after}");
+}
