@@ -7,6 +7,7 @@
 #![deny(missing_docs)]
 
 pub mod batch;
+pub mod data;
 pub mod loss;
 pub mod optim;
 pub mod plantf;
@@ -14,3 +15,32 @@ pub mod raster_cnn;
 
 pub use plantf::{PlanTf, PlanTfConfig, PlanTfInput, PlanTfOutput};
 pub use raster_cnn::{RasterCnn, RasterCnnConfig};
+
+pub mod planner;
+pub mod train;
+
+pub use train::{EpochReport, PlannerKind, TrainConfig, train};
+
+/// Errors of training and loading models.
+#[derive(Debug, thiserror::Error)]
+pub enum ModelError {
+    /// A checkpoint file is missing, truncated or does not match the model.
+    #[error("{}: {reason}", path.display())]
+    Checkpoint {
+        /// The file or folder.
+        path: std::path::PathBuf,
+        /// What did not match.
+        reason: String,
+    },
+    /// A configuration cannot be used.
+    #[error("invalid configuration: {0}")]
+    Config(String),
+    /// The loss became NaN or infinite.
+    #[error("training diverged in epoch {epoch} (loss {loss})")]
+    Diverged {
+        /// Epoch.
+        epoch: usize,
+        /// The loss.
+        loss: f64,
+    },
+}

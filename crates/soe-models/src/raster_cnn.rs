@@ -1,10 +1,11 @@
 //! RasterCnn: a small residual CNN over soe-features' raster, regressing future rear-axle
 //! poses (nuPlan's raster model, planners.md section 2, sized for a CPU; the ego's speed and
-//! acceleration join the head because a single raster frame carries no motion of the ego).
+//! acceleration join the head because a single raster frame carries no motion of the ego;
+//! GroupNorm replaces BatchNorm).
 
 use burn::nn::conv::{Conv2d, Conv2dConfig};
 use burn::nn::pool::{AdaptiveAvgPool2d, AdaptiveAvgPool2dConfig};
-use burn::nn::{BatchNorm, BatchNormConfig, Linear, LinearConfig, PaddingConfig2d};
+use burn::nn::{GroupNorm, GroupNormConfig, Linear, LinearConfig, PaddingConfig2d};
 use burn::prelude::*;
 use burn::tensor::activation::relu;
 use serde::{Deserialize, Serialize};
@@ -29,11 +30,17 @@ impl Default for RasterCnnConfig {
     }
 }
 
-/// Conv 3x3 + BatchNorm.
+/// Conv + GroupNorm. GroupNorm rather than ResNet's BatchNorm: no running statistics (so
+/// training and closed-loop inference at batch 1 behave alike, and checkpoints carry only
+/// parameters with deterministic ids).
 #[derive(Module, Debug)]
 pub struct ConvBn {
     conv: Conv2d,
-    bn: BatchNorm,
+    bn: GroupNorm,
+}
+
+fn groups(c: usize) -> usize {
+    (1..=8).rev().find(|g| c % g == 0).unwrap_or(1)
 }
 
 impl ConvBn {
@@ -45,7 +52,7 @@ impl ConvBn {
                 .with_padding(PaddingConfig2d::Explicit(pad, pad, pad, pad))
                 .with_bias(false)
                 .init(device),
-            bn: BatchNormConfig::new(c_out).init(device),
+            bn: GroupNormConfig::new(groups(c_out), c_out).init(device),
         }
     }
     fn forward(&self, x: Tensor<4>) -> Tensor<4> {

@@ -1,0 +1,239 @@
+//! Training data: (scenario, log index) items over expert logs, turned into batches on the fly
+//! (features are cheap next to a training step), with the augmentation drawn from a seed of
+//! (run seed, epoch, item), so batches do not depend on thread count or on resuming.
+
+use crate::batch::{raster_batch, vector_batch};
+use crate::plantf::PlanTfInput;
+use burn::prelude::*;
+use burn::tensor::TensorData;
+use rayon::prelude::*;
+use soe_features::sample::{SampleRng, perturb, target_from};
+use soe_features::scene::LogObservations;
+use soe_features::{RasterConfig, SampleConfig, VectorConfig, build_raster, build_vector};
+use soe_scenario::{MapIndex, Scenario};
+
+/// Expert logs prepared for sampling.
+#[derive(Debug)]
+pub struct LogData {
+    /// The scenarios.
+    pub scenarios: Vec<Scenario>,
+    maps: Vec<MapIndex>,
+    obs: Vec<LogObservations>,
+    /// (scenario, log index) of every sample.
+    pub items: Vec<(usize, usize)>,
+}
+
+impl LogData {
+    /// Every `stride`-th log index with `history` samples before and `future` after.
+    pub fn new(scenarios: Vec<Scenario>, cfg: &SampleConfig) -> Self {
+        let maps: Vec<MapIndex> = scenarios.par_iter().map(|s| MapIndex::new(&s.map)).collect();
+        let obs: Vec<LogObservations> = scenarios.par_iter().map(LogObservations::new).collect();
+        let mut items = Vec::new();
+        for (i, s) in scenarios.iter().enumerate() {
+            let mut k = cfg.history.min(s.t0_index);
+            while k + cfg.future_steps < s.ego.len() {
+                items.push((i, k));
+                k += cfg.stride.max(1);
+            }
+        }
+        Self { scenarios, maps, obs, items }
+    }
+    /// Number of samples.
+    pub fn len(&self) -> usize {
+        self.items.len()
+    }
+    /// Whether there are none.
+    pub fn is_empty(&self) -> bool {
+        self.items.is_empty()
+    }
+}
+
+/// Mixes seeds (SplitMix64 step) for per-item generators.
+pub fn mix(a: u64, b: u64) -> u64 {
+    let mut r = SampleRng::new(a ^ b.wrapping_mul(0x9E37_79B9_7F4A_7C15));
+    r.next_u64()
+}
+
+/// A training or validation batch of either model.
+#[derive(Debug, Clone)]
+pub enum Batch {
+    /// RasterCnn inputs and `[B, steps, 3]` targets.
+    Raster {
+        /// `[B, C, H, W]`.
+        raster: Tensor<4>,
+        /// `[B, 2]`.
+        ego: Tensor<2>,
+        /// `[B, steps, 3]`.
+        target: Tensor<3>,
+    },
+    /// PlanTf inputs and targets.
+    PlanTf {
+        /// Inputs.
+        input: Box<PlanTfInput>,
+        /// `[B, steps, 4]`.
+        target: Tensor<3>,
+        /// `[B, A-1, steps, 2]`.
+        agent_target: Tensor<4>,
+        /// `[B, A-1, steps, 1]`.
+        agent_mask: Tensor<4>,
+    },
+}
+
+/// What to build for a batch.
+#[derive(Debug, Clone, Copy)]
+pub enum FeatureKind<'a> {
+    /// Raster features; targets every `stride` log steps (0.5 s for 16 steps over 8 s).
+    Raster(&'a RasterConfig, usize),
+    /// Vector features; `steps` targets at 0.1 s; state dropout probability.
+    Vector(&'a VectorConfig, usize, f64),
+}
+
+/// Builds the batch of `items` (indices into `data.items`). `augment` enables the state
+/// perturbation and the state dropout, seeded by `(seed, epoch, item)`.
+#[allow(clippy::too_many_arguments)]
+pub fn make_batch(
+    data: &LogData,
+    items: &[usize],
+    kind: FeatureKind<'_>,
+    sample: &SampleConfig,
+    seed: u64,
+    epoch: usize,
+    augment: bool,
+    device: &Device,
+) -> Batch {
+    let horizon = sample.future_steps;
+    let built: Vec<_> = items
+        .par_iter()
+        .map(|&it| {
+            let (si, k) = data.items[it];
+            let s = &data.scenarios[si];
+            let mut rng = SampleRng::new(mix(mix(seed, epoch as u64), it as u64));
+            let mut scene = data.obs[si].scene(s, &data.maps[si], k, sample.history);
+            if augment && rng.unit() < sample.perturb_probability {
+                perturb(&mut scene, &sample.perturb_bounds, &mut rng);
+            }
+            let now = scene.ego.last().copied().unwrap_or_default();
+            let full = target_from(s, k, &now, horizon).unwrap_or_else(|_| vec![0.0; horizon * 3]);
+            match kind {
+                FeatureKind::Raster(cfg, stride) => {
+                    let r = build_raster(&scene, cfg).ok();
+                    let t: Vec<f32> = (0..horizon / stride.max(1))
+                        .flat_map(|j| {
+                            full[3 * ((j + 1) * stride - 1)..3 * ((j + 1) * stride)].to_vec()
+                        })
+                        .collect();
+                    (r, None, [now.vx as f32, now.ax as f32], t, Vec::new(), Vec::new(), Vec::new())
+                }
+                FeatureKind::Vector(cfg, steps, dropout) => {
+                    let v = build_vector(&scene, cfg).ok();
+                    let t: Vec<f32> = (0..steps)
+                        .flat_map(|j| {
+                            let (x, y, h) = (full[3 * j], full[3 * j + 1], full[3 * j + 2]);
+                            [x, y, h.cos(), h.sin()]
+                        })
+                        .collect();
+                    let hidden: Vec<bool> =
+                        (0..6).map(|c| augment && c >= 3 && rng.unit() < dropout).collect();
+                    let (at, am) =
+                        v.as_ref().map(|f| agent_targets(s, k, &now, f, steps)).unwrap_or_default();
+                    (None, v, [0.0, 0.0], t, hidden, at, am)
+                }
+            }
+        })
+        .collect();
+    let b = built.len();
+    match kind {
+        FeatureKind::Raster(cfg, stride) => {
+            let blank = soe_features::RasterFeatures {
+                data: vec![0.0; cfg.len()],
+                channels: cfg.channels(),
+                size: cfg.size_px,
+            };
+            let items: Vec<_> =
+                built.iter().map(|x| (x.0.as_ref().unwrap_or(&blank), x.2)).collect();
+            let (raster, ego) = raster_batch(&items, device);
+            let steps = horizon / stride.max(1);
+            let target = built.iter().flat_map(|x| x.3.iter().copied()).collect::<Vec<f32>>();
+            Batch::Raster {
+                raster,
+                ego,
+                target: Tensor::from_data(TensorData::new(target, [b, steps, 3]), device),
+            }
+        }
+        FeatureKind::Vector(cfg, steps, _) => {
+            let blank = build_blank(cfg);
+            let refs: Vec<_> = built.iter().map(|x| x.1.as_ref().unwrap_or(&blank)).collect();
+            let hidden: Vec<bool> = built
+                .iter()
+                .flat_map(|x| if x.4.is_empty() { vec![false; 6] } else { x.4.clone() })
+                .collect();
+            let input = vector_batch(&refs, hidden, device);
+            let n = cfg.max_agents;
+            let target = built.iter().flat_map(|x| x.3.iter().copied()).collect::<Vec<f32>>();
+            let at = built
+                .iter()
+                .flat_map(|x| if x.5.is_empty() { vec![0.0; n * steps * 2] } else { x.5.clone() })
+                .collect::<Vec<f32>>();
+            let am = built
+                .iter()
+                .flat_map(|x| if x.6.is_empty() { vec![0.0; n * steps] } else { x.6.clone() })
+                .collect::<Vec<f32>>();
+            Batch::PlanTf {
+                input: Box::new(input),
+                target: Tensor::from_data(TensorData::new(target, [b, steps, 4]), device),
+                agent_target: Tensor::from_data(TensorData::new(at, [b, n, steps, 2]), device),
+                agent_mask: Tensor::from_data(TensorData::new(am, [b, n, steps, 1]), device),
+            }
+        }
+    }
+}
+
+fn build_blank(cfg: &VectorConfig) -> soe_features::VectorFeatures {
+    let a = 1 + cfg.max_agents;
+    let (m, p) = (cfg.max_polylines, cfg.polyline_points);
+    soe_features::VectorFeatures {
+        agent_history: vec![0.0; a * cfg.history_steps * soe_features::vector::AGENT_CHANNELS],
+        agent_valid: (0..a).map(|i| i == 0).collect(),
+        agent_type: vec![0; a],
+        agent_pos: vec![0.0; a * 4],
+        agent_ids: vec![u32::MAX; cfg.max_agents],
+        ego_state: vec![0.0; 6],
+        map_points: vec![0.0; m * p * soe_features::vector::MAP_CHANNELS],
+        map_point_valid: vec![false; m * p],
+        map_valid: vec![false; m],
+        map_type: vec![0; m],
+        map_on_route: vec![0; m],
+        map_light: vec![3; m],
+        map_speed: vec![0.0; m],
+        map_has_speed: vec![false; m],
+        map_pos: vec![0.0; m * 4],
+    }
+}
+
+/// Other agents' future displacement from their position now, in the ego frame, with masks.
+fn agent_targets(
+    s: &Scenario,
+    k: usize,
+    now: &soe_scenario::EgoState,
+    f: &soe_features::VectorFeatures,
+    steps: usize,
+) -> (Vec<f32>, Vec<f32>) {
+    let frame = soe_features::EgoFrame::new(now.pose);
+    let n = f.agent_ids.len();
+    let mut t = vec![0.0f32; n * steps * 2];
+    let mut m = vec![0.0f32; n * steps];
+    for (row, id) in f.agent_ids.iter().enumerate() {
+        let Some(track) = s.agents.iter().find(|a| a.id == *id) else { continue };
+        let Some(cur) = track.states.get(k).copied().flatten() else { continue };
+        let c = frame.point(soe_scenario::Point::new(cur.x, cur.y));
+        for j in 0..steps {
+            if let Some(Some(st)) = track.states.get(k + 1 + j) {
+                let p = frame.point(soe_scenario::Point::new(st.x, st.y)) - c;
+                t[(row * steps + j) * 2] = p.x as f32;
+                t[(row * steps + j) * 2 + 1] = p.y as f32;
+                m[row * steps + j] = 1.0;
+            }
+        }
+    }
+    (t, m)
+}

@@ -1,0 +1,182 @@
+//! The closed-loop learned planner: loads a checkpoint, builds features for every scenario of
+//! the lockstep batch, runs one forward pass on the plain (non-autodiff) device, takes the most
+//! likely mode and returns global trajectories.
+
+use crate::batch::{raster_batch, vector_batch};
+use crate::plantf::PlanTfOutput;
+use crate::train::{PlannerKind, TrainConfig, read_meta};
+use crate::{ModelError, PlanTf, RasterCnn};
+use burn::module::Module;
+use burn::prelude::*;
+use rayon::prelude::*;
+use soe_features::{EgoFrame, SceneView, build_raster, build_vector};
+use soe_scenario::{Pose, Trajectory, TrajectoryPoint};
+use soe_sim::{Planner, PlannerError, PlannerInitialization, PlannerInput};
+use std::path::Path;
+
+/// The most likely mode's trajectory `[B, steps, 4]` (x, y, cos, sin).
+pub fn most_likely(out: &PlanTfOutput) -> Tensor<3> {
+    let [b, _, steps, c] = out.trajectories.dims();
+    let best =
+        out.logits.clone().argmax(1).reshape([b, 1, 1, 1]).repeat_dim(2, steps).repeat_dim(3, c);
+    out.trajectories.clone().gather(1, best).reshape([b, steps, c])
+}
+
+#[derive(Debug)]
+#[allow(clippy::large_enum_variant)] // one per planner
+enum Net {
+    Raster(RasterCnn),
+    PlanTf(PlanTf),
+}
+
+/// A trained model as a `Planner`.
+#[derive(Debug)]
+pub struct LearnedPlanner {
+    name: String,
+    cfg: TrainConfig,
+    net: Net,
+    device: Device,
+}
+
+impl LearnedPlanner {
+    /// Loads the checkpoint folder `dir` (`meta.json` + `model.bpk`). A missing, truncated or
+    /// mismatched file is an error naming it.
+    pub fn load(dir: &Path, name: impl Into<String>) -> Result<Self, ModelError> {
+        let meta = read_meta(dir)?;
+        let cfg = meta.config;
+        let device = Device::flex();
+        let file = dir.join("model.bpk");
+        let ck = |e: burn::store::RecordError| ModelError::Checkpoint {
+            path: file.clone(),
+            reason: e.to_string(),
+        };
+        let net = match cfg.planner {
+            PlannerKind::Raster => {
+                Net::Raster(cfg.raster_cnn.init(&device).try_load_file(&file).map_err(ck)?)
+            }
+            PlannerKind::Plantf => {
+                Net::PlanTf(cfg.plantf.init(&device).try_load_file(&file).map_err(ck)?)
+            }
+        };
+        Ok(Self { name: name.into(), cfg, net, device })
+    }
+
+    /// The configuration it was trained with.
+    pub fn config(&self) -> &TrainConfig {
+        &self.cfg
+    }
+
+    /// Plans the given scenes, returning ego-frame poses `(x, y, heading)` and their spacing in
+    /// log steps.
+    pub fn plan_scenes(
+        &self,
+        scenes: &[SceneView<'_>],
+    ) -> Result<(Vec<Vec<Pose>>, usize), PlannerError> {
+        let fail = |e: soe_features::FeatureError| PlannerError::new(format!("features: {e}"));
+        let (flat, steps, stride) = match &self.net {
+            Net::Raster(m) => {
+                let rs: Vec<_> = scenes
+                    .par_iter()
+                    .map(|s| build_raster(s, &self.cfg.raster))
+                    .collect::<Result<_, _>>()
+                    .map_err(fail)?;
+                let items: Vec<_> = rs
+                    .iter()
+                    .zip(scenes)
+                    .map(|(r, s)| (r, s.current().map_or([0.0; 2], |e| [e.vx as f32, e.ax as f32])))
+                    .collect();
+                let (x, e) = raster_batch(&items, &self.device);
+                let out = m.forward(x, e);
+                let [_, steps, _] = out.dims();
+                (
+                    out.into_data()
+                        .try_into_vec::<f32>()
+                        .map_err(|e| PlannerError::new(format!("{e:?}")))?,
+                    steps,
+                    self.cfg.raster_stride(),
+                )
+            }
+            Net::PlanTf(m) => {
+                let vs: Vec<_> = scenes
+                    .par_iter()
+                    .map(|s| build_vector(s, &self.cfg.vector))
+                    .collect::<Result<_, _>>()
+                    .map_err(fail)?;
+                let refs: Vec<_> = vs.iter().collect();
+                let out = m.forward(vector_batch(&refs, vec![false; 6 * refs.len()], &self.device));
+                let best = most_likely(&out);
+                let [b, steps, _] = best.dims();
+                let v = best
+                    .into_data()
+                    .try_into_vec::<f32>()
+                    .map_err(|e| PlannerError::new(format!("{e:?}")))?;
+                // (x, y, cos, sin) -> (x, y, heading)
+                let mut flat = Vec::with_capacity(b * steps * 3);
+                for q in v.chunks_exact(4) {
+                    flat.extend_from_slice(&[q[0], q[1], q[3].atan2(q[2])]);
+                }
+                (flat, steps, 1)
+            }
+        };
+        let poses = flat
+            .chunks_exact(steps * 3)
+            .map(|c| {
+                c.chunks_exact(3)
+                    .map(|p| Pose::new(p[0] as f64, p[1] as f64, p[2] as f64))
+                    .collect()
+            })
+            .collect();
+        Ok((poses, stride))
+    }
+}
+
+impl Planner for LearnedPlanner {
+    fn name(&self) -> String {
+        self.name.clone()
+    }
+
+    fn initialize(&mut self, inits: &[PlannerInitialization<'_>]) -> Vec<Result<(), PlannerError>> {
+        inits.iter().map(|_| Ok(())).collect()
+    }
+
+    fn plan(&mut self, inputs: &[PlannerInput<'_>]) -> Vec<Result<Trajectory, PlannerError>> {
+        if inputs.is_empty() {
+            return Vec::new();
+        }
+        let scenes: Vec<SceneView<'_>> = inputs
+            .iter()
+            .map(|inp| SceneView {
+                ego: inp.history.samples().map(|s| s.ego).collect(),
+                agents: inp.history.samples().map(|s| s.agents.as_slice()).collect(),
+                map: inp.map,
+                route: inp.scenario.route.roadblocks.iter().copied().collect(),
+                lights: inp.traffic_lights,
+            })
+            .collect();
+        let (poses, stride) = match self.plan_scenes(&scenes) {
+            Ok(p) => p,
+            Err(e) => return inputs.iter().map(|_| Err(e.clone())).collect(),
+        };
+        inputs
+            .iter()
+            .zip(poses)
+            .map(|(inp, local)| {
+                let ego =
+                    inp.history.current_ego().ok_or_else(|| PlannerError::new("empty history"))?;
+                let frame = EgoFrame::new(ego.pose);
+                let mut points =
+                    vec![TrajectoryPoint { timestamp_us: inp.timestamp_us, pose: ego.pose }];
+                for (j, p) in local.iter().enumerate() {
+                    if !p.is_finite() {
+                        return Err(PlannerError::new(format!("model output {j} is not finite")));
+                    }
+                    points.push(TrajectoryPoint {
+                        timestamp_us: inp.timestamp_us + ((j + 1) * stride) as i64 * 100_000,
+                        pose: frame.to_global(*p),
+                    });
+                }
+                Ok(Trajectory { points })
+            })
+            .collect()
+    }
+}

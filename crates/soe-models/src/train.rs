@@ -1,0 +1,403 @@
+//! Training with a checkpoint per epoch (model, optimiser, scheduler, metadata), resumable
+//! from the last complete epoch, deterministic for a seed: initialisation from
+//! `device.seed`, data order from a permutation of (seed, epoch), augmentation from (seed,
+//! epoch, item).
+
+use crate::data::{Batch, FeatureKind, LogData, make_batch, mix};
+use crate::loss::{plantf_loss, raster_loss};
+use crate::optim::{OptimConfig, clip_global_norm, optimizer, scheduler};
+use crate::{ModelError, PlanTf, PlanTfConfig, RasterCnn, RasterCnnConfig};
+use burn::lr_scheduler::LrSchedulerRecord;
+use burn::module::Module;
+use burn::optim::GradientsParams;
+use burn::prelude::*;
+use serde::{Deserialize, Serialize};
+use soe_features::sample::SampleRng;
+use soe_features::{RasterConfig, SampleConfig, VectorConfig};
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// Which learned planner.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum PlannerKind {
+    /// RasterCnn.
+    Raster,
+    /// PlanTf.
+    Plantf,
+}
+
+impl PlannerKind {
+    /// Command-line name.
+    pub fn name(&self) -> &'static str {
+        match self {
+            Self::Raster => "raster",
+            Self::Plantf => "plantf",
+        }
+    }
+}
+
+/// Everything a training run depends on (stored in every checkpoint's metadata).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TrainConfig {
+    /// Planner.
+    pub planner: PlannerKind,
+    /// Run seed.
+    pub seed: u64,
+    /// Epochs.
+    pub epochs: usize,
+    /// Batch size.
+    pub batch_size: usize,
+    /// Optimiser and schedule.
+    pub optim: OptimConfig,
+    /// Sampling and augmentation.
+    pub sample: SampleConfig,
+    /// Raster features.
+    pub raster: RasterConfig,
+    /// RasterCnn sizes.
+    pub raster_cnn: RasterCnnConfig,
+    /// Vector features.
+    pub vector: VectorConfig,
+    /// PlanTf sizes.
+    pub plantf: PlanTfConfig,
+}
+
+impl TrainConfig {
+    /// CPU-sized defaults for `planner`.
+    pub fn default_for(planner: PlannerKind, seed: u64) -> Self {
+        let raster = RasterConfig::default();
+        Self {
+            planner,
+            seed,
+            epochs: 6,
+            batch_size: 32,
+            optim: OptimConfig::default(),
+            sample: SampleConfig::default(),
+            raster_cnn: RasterCnnConfig {
+                in_channels: raster.channels(),
+                ..RasterCnnConfig::default()
+            },
+            raster,
+            vector: VectorConfig { max_agents: 16, max_polylines: 32, ..VectorConfig::default() },
+            plantf: PlanTfConfig::default(),
+        }
+    }
+
+    /// Log steps between RasterCnn output poses (8 s over its output count).
+    pub fn raster_stride(&self) -> usize {
+        (self.sample.future_steps / self.raster_cnn.future_steps.max(1)).max(1)
+    }
+
+    /// The batch content for this planner.
+    pub fn feature_kind(&self) -> FeatureKind<'_> {
+        match self.planner {
+            PlannerKind::Raster => FeatureKind::Raster(&self.raster, self.raster_stride()),
+            PlannerKind::Plantf => FeatureKind::Vector(
+                &self.vector,
+                self.plantf.future_steps,
+                self.plantf.state_dropout,
+            ),
+        }
+    }
+}
+
+/// One epoch's numbers.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct EpochReport {
+    /// Epoch from 1.
+    pub epoch: usize,
+    /// Mean training loss.
+    pub train_loss: f64,
+    /// Mean validation loss (no augmentation).
+    pub val_loss: f64,
+    /// Open-loop average displacement error of the (most likely) plan over its horizon on the
+    /// validation samples, m.
+    pub val_ade: f64,
+    /// Final displacement error, m.
+    pub val_fde: f64,
+    /// Training samples per second (wall clock).
+    pub samples_per_s: f64,
+    /// Parameters.
+    pub num_params: usize,
+}
+
+/// Checkpoint metadata (`meta.json`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CheckpointMeta {
+    /// Format version of the checkpoint folder.
+    pub format_version: u32,
+    /// The run's configuration.
+    pub config: TrainConfig,
+    /// The epoch's report.
+    pub report: EpochReport,
+}
+
+/// The checkpoint folder of `epoch` under a run folder.
+pub fn epoch_dir(run: &Path, epoch: usize) -> PathBuf {
+    run.join(format!("epoch-{epoch:03}"))
+}
+
+/// The last complete epoch under `run` (a folder with its `meta.json`).
+pub fn last_epoch(run: &Path) -> Option<usize> {
+    let rd = std::fs::read_dir(run).ok()?;
+    rd.filter_map(|e| e.ok())
+        .filter_map(|e| e.file_name().to_str()?.strip_prefix("epoch-")?.parse::<usize>().ok())
+        .filter(|&e| epoch_dir(run, e).join("meta.json").is_file())
+        .max()
+}
+
+/// Reads a checkpoint's metadata, naming the file on error.
+pub fn read_meta(dir: &Path) -> Result<CheckpointMeta, ModelError> {
+    let p = dir.join("meta.json");
+    let text = std::fs::read_to_string(&p)
+        .map_err(|e| ModelError::Checkpoint { path: p.clone(), reason: e.to_string() })?;
+    serde_json::from_str(&text).map_err(|e| ModelError::Checkpoint {
+        path: p,
+        reason: format!("not a checkpoint's meta.json: {e}"),
+    })
+}
+
+fn loss_of_raster(model: &RasterCnn, b: Batch) -> (Tensor<1>, Tensor<3>, Tensor<3>) {
+    match b {
+        Batch::Raster { raster, ego, target } => {
+            let pred = model.forward(raster, ego);
+            (raster_loss(pred.clone(), target.clone()), pred, target)
+        }
+        Batch::PlanTf { target, .. } => {
+            (Tensor::zeros([1], &target.device()), target.clone(), target)
+        }
+    }
+}
+
+fn loss_of_plantf(model: &PlanTf, b: Batch) -> (Tensor<1>, Tensor<3>, Tensor<3>) {
+    match b {
+        Batch::PlanTf { input, target, agent_target, agent_mask } => {
+            let out = model.forward(*input);
+            let best = crate::planner::most_likely(&out);
+            let l = plantf_loss(out, target.clone(), agent_target, agent_mask);
+            (l.total, best, target)
+        }
+        Batch::Raster { target, .. } => {
+            (Tensor::zeros([1], &target.device()), target.clone(), target)
+        }
+    }
+}
+
+/// Displacement errors (mean over steps, last step) between `pred [B, S, >=2]` and `target`.
+fn displacement(pred: &Tensor<3>, target: &Tensor<3>) -> (f64, f64) {
+    let d =
+        (pred.clone().narrow(2, 0, 2) - target.clone().narrow(2, 0, 2)).square().sum_dim(2).sqrt();
+    let [_, s, _] = d.dims();
+    let ade = d.clone().mean().into_scalar::<f32>() as f64;
+    let fde = d.narrow(1, s - 1, 1).mean().into_scalar::<f32>() as f64;
+    (ade, fde)
+}
+
+/// Gives every parameter an id derived from the seed and its position, in place of Burn's
+/// random ids (drawn from OS entropy), so that checkpoints of equal runs are equal byte for byte.
+pub fn deterministic_ids<M: Module>(module: M, seed: u64) -> M {
+    struct Ids {
+        seed: u64,
+        next: u64,
+    }
+    impl burn::module::ModuleMapper for Ids {
+        fn map_float<const D: usize>(
+            &mut self,
+            param: burn::module::Param<Tensor<D>>,
+        ) -> burn::module::Param<Tensor<D>> {
+            let (_, value, mapper) = param.consume();
+            self.next += 1;
+            burn::module::Param::from_mapped_value(
+                burn::module::ParamId::from(mix(self.seed, self.next)),
+                value,
+                mapper,
+            )
+        }
+    }
+    module.map(&mut Ids { seed, next: 0 })
+}
+
+fn permutation(n: usize, seed: u64, epoch: usize) -> Vec<usize> {
+    let mut rng = SampleRng::new(mix(seed, 0xE90C_0000 + epoch as u64));
+    let mut v: Vec<usize> = (0..n).collect();
+    for i in (1..n).rev() {
+        let j = (rng.next_u64() % (i as u64 + 1)) as usize;
+        v.swap(i, j);
+    }
+    v
+}
+
+fn save_checkpoint<M: Module>(
+    run: &Path,
+    epoch: usize,
+    model: &M,
+    optim: &burn::optim::ModuleOptimizer,
+    sched: &burn::lr_scheduler::module_lr_scheduler::ModuleLrScheduler,
+    meta: &CheckpointMeta,
+) -> Result<(), ModelError> {
+    let tmp = run.join(format!(".epoch-{epoch:03}.partial"));
+    let err = |p: &Path, e: String| ModelError::Checkpoint { path: p.to_path_buf(), reason: e };
+    if tmp.exists() {
+        std::fs::remove_dir_all(&tmp).map_err(|e| err(&tmp, e.to_string()))?;
+    }
+    std::fs::create_dir_all(&tmp).map_err(|e| err(&tmp, e.to_string()))?;
+    model.clone().save_file(tmp.join("model.bpk")).map_err(|e| err(&tmp, e.to_string()))?;
+    optim.save(tmp.join("optim.bpk")).map_err(|e| err(&tmp, e.to_string()))?;
+    sched.to_record().save(tmp.join("sched.bpk")).map_err(|e| err(&tmp, e.to_string()))?;
+    let json = serde_json::to_string_pretty(meta).map_err(|e| err(&tmp, e.to_string()))?;
+    std::fs::write(tmp.join("meta.json"), json).map_err(|e| err(&tmp, e.to_string()))?;
+    let dst = epoch_dir(run, epoch);
+    if dst.exists() {
+        std::fs::remove_dir_all(&dst).map_err(|e| err(&dst, e.to_string()))?;
+    }
+    std::fs::rename(&tmp, &dst).map_err(|e| err(&dst, e.to_string()))
+}
+
+/// Trains (or resumes) a run into `run`, calling `on_epoch` after each epoch. Returns the
+/// reports of the epochs this call trained.
+pub fn train(
+    cfg: &TrainConfig,
+    train_data: &LogData,
+    val_data: &LogData,
+    run: &Path,
+    mut on_epoch: impl FnMut(&EpochReport),
+) -> Result<Vec<EpochReport>, ModelError> {
+    if train_data.is_empty() {
+        return Err(ModelError::Config("no training samples".into()));
+    }
+    std::fs::create_dir_all(run)
+        .map_err(|e| ModelError::Checkpoint { path: run.to_path_buf(), reason: e.to_string() })?;
+    match cfg.planner {
+        PlannerKind::Raster => {
+            let dev = Device::flex().autodiff();
+            dev.seed(cfg.seed);
+            run_epochs(
+                cfg,
+                train_data,
+                val_data,
+                run,
+                deterministic_ids(cfg.raster_cnn.init(&dev), cfg.seed),
+                &dev,
+                loss_of_raster,
+                |c, d| deterministic_ids(c.raster_cnn.init(d), c.seed),
+                &mut on_epoch,
+            )
+        }
+        PlannerKind::Plantf => {
+            let dev = Device::flex().autodiff();
+            dev.seed(cfg.seed);
+            run_epochs(
+                cfg,
+                train_data,
+                val_data,
+                run,
+                deterministic_ids(cfg.plantf.init(&dev), cfg.seed),
+                &dev,
+                loss_of_plantf,
+                |c, d| deterministic_ids(c.plantf.init(d), c.seed),
+                &mut on_epoch,
+            )
+        }
+    }
+}
+
+#[allow(clippy::too_many_arguments)]
+fn run_epochs<M: Module + Clone>(
+    cfg: &TrainConfig,
+    train_data: &LogData,
+    val_data: &LogData,
+    run: &Path,
+    fresh: M,
+    dev: &Device,
+    loss_fn: impl Fn(&M, Batch) -> (Tensor<1>, Tensor<3>, Tensor<3>),
+    init: impl Fn(&TrainConfig, &Device) -> M,
+    on_epoch: &mut dyn FnMut(&EpochReport),
+) -> Result<Vec<EpochReport>, ModelError> {
+    let steps_per_epoch = train_data.len().div_ceil(cfg.batch_size.max(1));
+    let total = steps_per_epoch * cfg.epochs.max(1);
+    let mut model = fresh;
+    let mut optim = optimizer(&model, &cfg.optim);
+    let mut sched = scheduler(&cfg.optim, total).map_err(ModelError::Config)?;
+    let mut start = 1;
+    if let Some(last) = last_epoch(run) {
+        let dir = epoch_dir(run, last);
+        let meta = read_meta(&dir)?;
+        if meta.config != *cfg {
+            return Err(ModelError::Checkpoint {
+                path: dir.join("meta.json"),
+                reason: "the run folder holds a run with another configuration".into(),
+            });
+        }
+        let ck = |e: burn::store::RecordError, f: &str| ModelError::Checkpoint {
+            path: dir.join(f),
+            reason: e.to_string(),
+        };
+        model =
+            init(cfg, dev).try_load_file(dir.join("model.bpk")).map_err(|e| ck(e, "model.bpk"))?;
+        optim = optimizer(&model, &cfg.optim)
+            .load(dir.join("optim.bpk"))
+            .map_err(|e| ck(e, "optim.bpk"))?;
+        let rec = LrSchedulerRecord::load(dir.join("sched.bpk")).map_err(|e| ck(e, "sched.bpk"))?;
+        sched = scheduler(&cfg.optim, total).map_err(ModelError::Config)?.load_record(rec);
+        start = last + 1;
+    }
+    let kind = cfg.feature_kind();
+    let plain = Device::flex();
+    let mut reports = Vec::new();
+    for epoch in start..=cfg.epochs {
+        let t0 = Instant::now();
+        let order = permutation(train_data.len(), cfg.seed, epoch);
+        let mut sum = 0.0;
+        for chunk in order.chunks(cfg.batch_size.max(1)) {
+            let batch =
+                make_batch(train_data, chunk, kind, &cfg.sample, cfg.seed, epoch, true, dev);
+            let (loss, _, _) = loss_fn(&model, batch);
+            let l = loss.clone().into_scalar::<f32>() as f64;
+            if !l.is_finite() {
+                return Err(ModelError::Diverged { epoch, loss: l });
+            }
+            sum += l * chunk.len() as f64;
+            let mut grads = GradientsParams::from_grads(loss.backward(), &model);
+            clip_global_norm(&mut grads, &model, cfg.optim.clip_norm);
+            model = optim.step(sched.step(), model, grads);
+        }
+        let secs = t0.elapsed().as_secs_f64();
+        let eval = model.valid();
+        let (mut vl, mut ade, mut fde, mut n) = (0.0, 0.0, 0.0, 0usize);
+        let val_items: Vec<usize> = (0..val_data.len()).collect();
+        for chunk in val_items.chunks(64) {
+            let batch = make_batch(val_data, chunk, kind, &cfg.sample, cfg.seed, 0, false, &plain);
+            let (loss, pred, target) = loss_fn(&eval, batch);
+            let (a, f) = displacement(&pred, &target);
+            let w = chunk.len() as f64;
+            vl += loss.into_scalar::<f32>() as f64 * w;
+            ade += a * w;
+            fde += f * w;
+            n += chunk.len();
+        }
+        let nn = n.max(1) as f64;
+        let report = EpochReport {
+            epoch,
+            train_loss: sum / train_data.len() as f64,
+            val_loss: vl / nn,
+            val_ade: ade / nn,
+            val_fde: fde / nn,
+            samples_per_s: train_data.len() as f64 / secs.max(1e-9),
+            num_params: model.num_params(),
+        };
+        save_checkpoint(
+            run,
+            epoch,
+            &model,
+            &optim,
+            &sched,
+            &CheckpointMeta { format_version: 1, config: cfg.clone(), report: report.clone() },
+        )?;
+        on_epoch(&report);
+        reports.push(report);
+    }
+    Ok(reports)
+}
