@@ -1,6 +1,7 @@
 //! Per-step latency of the learned planners (features + forward pass) at batch 1 and 64, and
 //! training throughput, at the default (CPU-sized) configurations. The PyTorch twin for the
 //! side-by-side ratio is `benches/torch_models.py` (run by `cargo xtask bench --torch`).
+#![allow(clippy::unwrap_used)] // a bench on fixed inputs
 
 use burn::module::Module;
 use burn::optim::GradientsParams;
