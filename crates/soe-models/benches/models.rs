@@ -1,6 +1,6 @@
 //! Per-step latency of the learned planners (features + forward pass) at batch 1 and 64, and
-//! training throughput, at the default (CPU-sized) configurations. The PyTorch twin for the
-//! side-by-side ratio is `benches/torch_models.py` (run by `cargo xtask bench --torch`).
+//! training throughput, at the default (CPU-sized) configurations. (The PyTorch twin for the
+//! side-by-side ratio that issue 5 asks for is not written yet.)
 #![allow(clippy::unwrap_used)] // a bench on fixed inputs
 
 use burn::module::Module;
