@@ -413,7 +413,9 @@ pub fn busy_road_scenario(n_agents: usize) -> Scenario {
         .map(|i| {
             let lane = i % 3;
             let s0 = 20.0 + 14.0 * (i / 3) as f64 + 4.0 * lane as f64;
-            let speed = 6.0 + (i % 7) as f64;
+            // The expert's lane moves at its 10 m/s so that its log has no collision; the
+            // other lanes mix 6-12 m/s.
+            let speed = if lane == 1 { 10.0 } else { 6.0 + (i % 7) as f64 };
             let s0 = if lane == 1 && (s0 - 10.0).abs() < 12.0 { s0 + 16.0 } else { s0 };
             vehicle_along(i as u32 + 1, &lanes[lane], s0, speed, SCENARIO_ITERATIONS, 4.6, 1.9)
         })
