@@ -181,3 +181,30 @@ fn idm_planner_follows_and_stops() {
     // And moving again at the end.
     assert!(red.steps.last().unwrap().ego.vx > 1.0);
 }
+
+#[test]
+fn rule_based_planners_keep_a_curved_lane() {
+    // Regression: plans that started at the ego (not on the path) hid the lateral error from
+    // the LQR tracker, and on an 80 m curve the ego settled ~1 m outside its 3.5 m lane.
+    let s = builder::curved_road_scenario(80.0, 9.0, 25.0);
+    let map = soe_scenario::MapIndex::new(&s.map);
+    for mode in [AgentMode::NonReactive, AgentMode::Reactive] {
+        let cfg = SimConfig::nuplan(mode);
+        for (name, log) in [
+            ("idm", run(std::slice::from_ref(&s), &mut IdmPlanner::default(), &cfg).remove(0)),
+            (
+                "pdm",
+                run(std::slice::from_ref(&s), &mut PdmClosedPlanner::default(), &cfg).remove(0),
+            ),
+        ] {
+            let sc = soe_metrics::score_scenario(&log, &s, &map);
+            assert_eq!(sc.drivable_area_compliance, 1.0, "{name} {mode:?} left the road");
+            assert_eq!(sc.no_ego_at_fault_collisions, 1.0, "{name} {mode:?} collided");
+            assert!(
+                sc.ego_progress_along_expert_route > 0.9,
+                "{name} {mode:?}: progress {}",
+                sc.ego_progress_along_expert_route
+            );
+        }
+    }
+}

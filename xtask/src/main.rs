@@ -1,6 +1,7 @@
 //! `cargo xtask`: soe's command line.
 
 mod ci;
+mod metrics;
 mod pipeline;
 mod render;
 mod sim;
@@ -22,6 +23,8 @@ struct Cli {
 enum Cmd {
     /// Simulate scenarios closed loop with a rule-based planner; writes SimLogs and a summary CSV.
     Sim(sim::SimArgs),
+    /// nuPlan CLS of SimLogs: per-scenario CSV and a per-type summary.
+    Metrics(metrics::MetricsArgs),
     /// Run the pipeline on a profile (today: scenario generation and the rule-based baselines).
     Pipeline(pipeline::PipelineArgs),
     /// Bird's-eye render of a scenario or a SimLog: PNG at one time, GIF of the whole run.
@@ -40,6 +43,7 @@ fn main() -> Result<()> {
         .init();
     match Cli::parse().cmd {
         Cmd::Sim(a) => sim::run(&a),
+        Cmd::Metrics(a) => metrics::run(&a),
         Cmd::Pipeline(a) => pipeline::run(&a),
         Cmd::Render(a) => render::run(&a),
         Cmd::Ci => ci::run(),

@@ -31,35 +31,28 @@ pub fn run(a: &PipelineArgs) -> Result<()> {
             .with_context(|| format!("gen: writing {}", s.id))?;
     }
     println!("gen: {} scenarios in {}", scenarios.len(), scen_dir.display());
-    println!(
-        "{:<20} {:<10} {:>4} {:>7} {:>10} {:>10} {:>8}",
-        "scenario", "planner", "mode", "failed", "ego_m", "expert_m", "final_m"
-    );
+    println!("{:<10} {:>4} {:>8} {:>7}", "planner", "mode", "CLS", "failed");
     for planner in ["log", "idm", "pdm"] {
         for mode in [Mode::Nr, Mode::R] {
             let out =
                 root.join("baselines").join(format!("{planner}_{}", mode.agent_mode().short()));
-            let rows = simulate_to(&scenarios, planner, mode, &out, 64)?;
-            for r in rows {
-                println!(
-                    "{:<20} {:<10} {:>4} {:>7} {:>10.1} {:>10.1} {:>8.2}",
-                    r.scenario,
-                    r.planner,
-                    r.mode,
-                    r.failed,
-                    r.ego_distance_m,
-                    r.expert_distance_m,
-                    r.final_displacement_m
-                );
-            }
+            let (_, scores) = simulate_to(&scenarios, planner, mode, &out, 64)?;
+            let sum = soe_metrics::summarize(&scores);
+            println!(
+                "{:<10} {:>4} {:>8.2} {:>7}",
+                planner,
+                mode.agent_mode().short(),
+                100.0 * sum.overall.score,
+                sum.overall.sim_failed
+            );
         }
     }
     println!(
-        "baselines: SimLogs and summary.csv per planner and mode under {}",
+        "baselines: SimLogs, summary.csv and scores.csv (nuPlan CLS per scenario) per planner and mode under {}",
         root.join("baselines").display()
     );
     println!(
-        "note: training, selection, SoE composition, metrics and the report are later pipeline stages (not built yet)"
+        "note: training, selection, SoE composition and the report are later pipeline stages (not built yet)"
     );
     Ok(())
 }

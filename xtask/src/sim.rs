@@ -117,7 +117,7 @@ pub fn simulate_to(
     mode: Mode,
     out: &Path,
     batch: usize,
-) -> Result<Vec<SummaryRow>> {
+) -> Result<(Vec<SummaryRow>, Vec<soe_metrics::ScenarioScore>)> {
     let mut planner = soe_planners::by_name(planner_name)
         .with_context(|| format!("unknown planner '{planner_name}' (log, idm, pdm)"))?;
     let cfg = SimConfig::nuplan(mode.agent_mode());
@@ -132,6 +132,7 @@ pub fn simulate_to(
     );
     bar.set_prefix(format!("sim {planner_name}/{}", mode.agent_mode().short()));
     let mut rows = Vec::new();
+    let mut all_logs = Vec::with_capacity(scenarios.len());
     std::fs::create_dir_all(out).with_context(|| format!("{}: cannot create", out.display()))?;
     for (chunk, maps) in scenarios.chunks(batch.max(1)).zip(maps.chunks(batch.max(1))) {
         let eps: Vec<Episode<'_>> =
@@ -147,6 +148,7 @@ pub fn simulate_to(
             io::save_simlog(log, &file)?;
             rows.push(summarize(s, log));
         }
+        all_logs.extend(logs);
         bar.inc(chunk.len() as u64);
     }
     bar.finish_and_clear();
@@ -157,12 +159,14 @@ pub fn simulate_to(
     let bytes = w.into_inner().context("csv buffer")?;
     io::write_atomic(&out.join("summary.csv"), &bytes)
         .with_context(|| format!("{}: cannot write summary.csv", out.display()))?;
-    Ok(rows)
+    let scores = crate::metrics::score_logs(&all_logs, scenarios)?;
+    crate::metrics::write_scores_csv(&scores, &out.join("scores.csv"))?;
+    Ok((rows, scores))
 }
 
 pub fn run(a: &SimArgs) -> Result<()> {
     let scenarios = load_scenarios(&a.scenarios)?;
-    let rows = simulate_to(&scenarios, &a.planner, a.mode, &a.out, a.batch)?;
+    let (rows, scores) = simulate_to(&scenarios, &a.planner, a.mode, &a.out, a.batch)?;
     let failed = rows.iter().filter(|r| r.failed).count();
     println!(
         "{} scenarios simulated with {} ({:?}); {} failed; SimLogs and summary.csv in {}",
@@ -175,5 +179,13 @@ pub fn run(a: &SimArgs) -> Result<()> {
     for r in rows.iter().filter(|r| r.failed) {
         println!("  FAILED {}: {}", r.scenario, r.failure);
     }
+    crate::metrics::print_summary(
+        &format!("CLS-{} of {}", a.mode.agent_mode().short().to_uppercase(), a.planner),
+        &soe_metrics::summarize(&scores),
+    );
+    crate::metrics::print_summary(
+        &format!("CLS-{} of {}", a.mode.agent_mode().short().to_uppercase(), a.planner),
+        &soe_metrics::summarize(&scores),
+    );
     Ok(())
 }

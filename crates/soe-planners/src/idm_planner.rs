@@ -78,7 +78,10 @@ pub fn unroll_idm(
     let mut lead = lead;
     let mut points = Vec::with_capacity(steps + 1);
     let mut speeds = Vec::with_capacity(steps + 1);
-    points.push(TrajectoryPoint { timestamp_us: ego.timestamp_us, pose: ego.pose });
+    // The plan starts on the path at the ego's progress (as PDM's proposals do), not at the
+    // ego itself: the tracker then sees the lateral error and steers it out, where starting
+    // at the ego would hide it and let a curve push the ego outwards for good.
+    points.push(TrajectoryPoint { timestamp_us: ego.timestamp_us, pose: path.pose_at(s) });
     speeds.push(v);
     let mut cursor = path.cursor();
     for k in 1..=steps {
