@@ -3,12 +3,14 @@
 //! proposal executed with the same LQR tracker and kinematic bicycle the simulator uses, scored
 //! with closed-loop metric terms, the best one unrolled to 8 s, and an emergency brake.
 //!
-//! The scorer is deliberately small (documented in docs/architecture.md): at-fault-like
-//! collisions, drivable area, progress, TTC and a comfort check.
+//! The scorer: nuPlan's at-fault collision multiplier and comfort check from soe-metrics on
+//! each executed proposal; our own drivable-area (nuPlan's 0.3 m tolerance), progress and a
+//! 0.3/0.6/0.9 s TTC (as PDM's scorer), no driving-direction term.
 
 use crate::idm_planner::{IdmConfig, OUTPUT_STEPS, lead_for, unroll_idm};
 use crate::route_path::RoutePath;
 use rayon::prelude::*;
+use soe_metrics::{MetricConfig, ego_is_comfortable, no_ego_at_fault_collisions};
 use soe_scenario::geometry::Pose;
 use soe_scenario::shapes::ConvexShape;
 use soe_scenario::{EgoState, MapIndex, ObservedAgent, Trajectory, TrajectoryPoint};
@@ -73,7 +75,8 @@ pub struct ProposalScore {
 
 struct Forecast {
     boxes: Vec<Vec<ConvexShape>>, // per agent, per step k = 0..=steps
-    agents: Vec<ObservedAgent>,
+    /// The forecast agents at each step k = 0..=steps, for soe-metrics' collision check.
+    per_step: Vec<Vec<ObservedAgent>>,
 }
 
 fn forecast(agents: &[ObservedAgent], ego_shape: Option<&ConvexShape>, steps: usize) -> Forecast {
@@ -100,7 +103,18 @@ fn forecast(agents: &[ObservedAgent], ego_shape: Option<&ConvexShape>, steps: us
             boxes.push(per);
         }
     }
-    Forecast { boxes, agents: kept }
+    let per_step = (0..=steps)
+        .map(|k| {
+            let t = k as f64 * 0.1;
+            kept.iter()
+                .map(|a| ObservedAgent {
+                    pose: Pose::new(a.pose.x + a.vx * t, a.pose.y + a.vy * t, a.pose.heading),
+                    ..*a
+                })
+                .collect()
+        })
+        .collect();
+    Forecast { boxes, per_step }
 }
 
 fn is_behind(ego: Pose, p: soe_scenario::Point) -> bool {
@@ -133,6 +147,7 @@ pub struct PdmClosedPlanner {
     vehicle: VehicleParameters,
     tracker: LqrTracker,
     model: KinematicBicycle,
+    metric: MetricConfig,
     paths: Vec<Vec<RoutePath>>,
 }
 
@@ -143,6 +158,7 @@ impl Default for PdmClosedPlanner {
             vehicle: VehicleParameters::pacifica(),
             tracker: LqrTracker::nuplan(),
             model: KinematicBicycle::nuplan(),
+            metric: MetricConfig::nuplan(),
             paths: Vec::new(),
         }
     }
@@ -157,38 +173,25 @@ impl PdmClosedPlanner {
         fc: &Forecast,
     ) -> ProposalScore {
         let v = &self.vehicle;
-        let mut collision_mult: f64 = 1.0;
-        let mut collision_time = None;
+        // Collisions and comfort as nuPlan's metrics compute them (soe-metrics), on the
+        // executed proposal; lateral contacts count as in-lane (no map query per proposal).
+        let collisions = no_ego_at_fault_collisions(
+            states,
+            &fc.per_step,
+            &vec![true; states.len()],
+            &self.metric.collision,
+        );
+        let collision_mult = collisions.score;
+        let collision_time =
+            collisions.collisions.iter().find(|c| c.at_fault).map(|c| c.sample as f64 * 0.1);
+        let comfort = ego_is_comfortable(states, &self.metric.comfort).map_or(0.0, |c| c.score());
         let mut drivable = 1.0;
-        let mut comfort = 1.0;
         let mut ttc = 1.0;
         for (k, e) in states.iter().enumerate().skip(1) {
-            let Some(shape) = ConvexShape::hull(&v.footprint(e.pose)) else { continue };
             let center = v.center_pose(e.pose);
-            if collision_time.is_none() {
-                for (j, a) in fc.agents.iter().enumerate() {
-                    let b = &fc.boxes[j][k.min(fc.boxes[j].len() - 1)];
-                    if !shape.intersects(b) {
-                        continue;
-                    }
-                    if e.vx.abs() <= 0.05
-                        || is_behind(e.pose, b.points()[0] * 0.5 + b.points()[2] * 0.5)
-                    {
-                        continue;
-                    }
-                    // Agents end the score; static objects halve it (nuPlan's object group).
-                    let at_fault_mult = if a.agent_type.is_agent() { 0.0 } else { 0.5 };
-                    collision_mult = collision_mult.min(at_fault_mult);
-                    collision_time = Some(k as f64 * 0.1);
-                    break;
-                }
-            }
             if k % 2 == 0 && drivable > 0.0 && v.footprint(e.pose).iter().any(|c| off_road(map, *c))
             {
                 drivable = 0.0;
-            }
-            if e.ax <= -4.05 || e.ax >= 2.40 || e.angular_velocity.abs() >= 0.95 {
-                comfort = 0.0;
             }
             // TTC: the box pushed ahead at constant velocity for 0.3, 0.6, 0.9 s.
             if ttc > 0.0 && k <= 20 && e.vx > 0.005 {
