@@ -23,7 +23,7 @@ fn bench(c: &mut Criterion) {
     let map = MapIndex::new(&s.map);
     let obs = LogObservations::new(&s);
     let scene = obs.scene(&s, &map, s.t0_index, 20);
-    let plain = Device::flex();
+    let plain = soe_models::cpu_device();
     for kind in [PlannerKind::Raster, PlannerKind::Plantf] {
         let cfg = TrainConfig::default_for(kind, 0);
         for batch in [1usize, 64] {
@@ -61,7 +61,7 @@ fn bench(c: &mut Criterion) {
         }
         // Training: one batch-32 step (features, forward, backward, AdamW).
         let data = LogData::new(builder::example_set(), &cfg.sample);
-        let dev = Device::flex().autodiff();
+        let dev = soe_models::cpu_device().autodiff();
         dev.seed(0);
         let items: Vec<usize> = (0..32.min(data.len())).collect();
         let mut g = c.benchmark_group("train");

@@ -44,3 +44,18 @@ pub enum ModelError {
         loss: f64,
     },
 }
+
+/// The CPU device models run on: Flex, or burn-ndarray (the design card's backend) when the
+/// `ndarray` feature is on. GPU devices come from `burn::prelude::Device` constructors behind
+/// the `cuda` / `wgpu` features.
+pub fn cpu_device() -> burn::prelude::Device {
+    #[cfg(feature = "ndarray")]
+    {
+        #[allow(deprecated)]
+        burn::prelude::Device::ndarray()
+    }
+    #[cfg(not(feature = "ndarray"))]
+    {
+        burn::prelude::Device::flex()
+    }
+}

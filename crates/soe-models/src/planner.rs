@@ -44,7 +44,7 @@ impl LearnedPlanner {
     pub fn load(dir: &Path, name: impl Into<String>) -> Result<Self, ModelError> {
         let meta = read_meta(dir)?;
         let cfg = meta.config;
-        let device = Device::flex();
+        let device = crate::cpu_device();
         let file = dir.join("model.bpk");
         let ck = |e: burn::store::RecordError| ModelError::Checkpoint {
             path: file.clone(),

@@ -272,7 +272,7 @@ pub fn train(
         .map_err(|e| ModelError::Checkpoint { path: run.to_path_buf(), reason: e.to_string() })?;
     match cfg.planner {
         PlannerKind::Raster => {
-            let dev = Device::flex().autodiff();
+            let dev = crate::cpu_device().autodiff();
             dev.seed(cfg.seed);
             run_epochs(
                 cfg,
@@ -287,7 +287,7 @@ pub fn train(
             )
         }
         PlannerKind::Plantf => {
-            let dev = Device::flex().autodiff();
+            let dev = crate::cpu_device().autodiff();
             dev.seed(cfg.seed);
             run_epochs(
                 cfg,
@@ -345,7 +345,7 @@ fn run_epochs<M: Module + Clone>(
         start = last + 1;
     }
     let kind = cfg.feature_kind();
-    let plain = Device::flex();
+    let plain = crate::cpu_device();
     let mut reports = Vec::new();
     for epoch in start..=cfg.epochs {
         let t0 = Instant::now();

@@ -14,7 +14,7 @@ use soe_scenario::{MapIndex, builder};
 
 #[test]
 fn raster_cnn_shapes_and_overfit() {
-    let device = Device::flex().autodiff();
+    let device = soe_models::cpu_device().autodiff();
     device.seed(3);
     let s = builder::straight_road_scenario();
     let map = MapIndex::new(&s.map);
@@ -58,7 +58,7 @@ fn raster_cnn_shapes_and_overfit() {
 
 #[test]
 fn plantf_shapes_and_overfit() {
-    let device = Device::flex().autodiff();
+    let device = soe_models::cpu_device().autodiff();
     device.seed(4);
     let s = builder::straight_road_scenario();
     let map = MapIndex::new(&s.map);
@@ -111,7 +111,7 @@ fn plantf_shapes_and_overfit() {
 
 #[test]
 fn global_norm_clipping_bounds_the_norm() {
-    let device = Device::flex().autodiff();
+    let device = soe_models::cpu_device().autodiff();
     device.seed(5);
     let model =
         RasterCnnConfig { in_channels: 2, widths: [4, 4, 4, 4], head_hidden: 8, future_steps: 2 }
