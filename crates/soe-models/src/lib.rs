@@ -9,6 +9,7 @@
 pub mod batch;
 pub mod data;
 pub mod loss;
+pub mod openloop;
 pub mod optim;
 pub mod plantf;
 pub mod raster_cnn;

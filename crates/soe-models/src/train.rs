@@ -117,6 +117,8 @@ pub struct EpochReport {
     pub val_ade: f64,
     /// Final displacement error, m.
     pub val_fde: f64,
+    /// nuPlan's open-loop score of the validation plans (see `openloop`).
+    pub val_ols: f64,
     /// Training samples per second (wall clock).
     pub samples_per_s: f64,
     /// Parameters.
@@ -367,11 +369,19 @@ fn run_epochs<M: Module + Clone>(
         let secs = t0.elapsed().as_secs_f64();
         let eval = model.valid();
         let (mut vl, mut ade, mut fde, mut n) = (0.0, 0.0, 0.0, 0usize);
+        let (mut pf, mut ef) = (Vec::new(), Vec::new());
         let val_items: Vec<usize> = (0..val_data.len()).collect();
         for chunk in val_items.chunks(64) {
             let batch = make_batch(val_data, chunk, kind, &cfg.sample, cfg.seed, 0, false, &plain);
             let (loss, pred, target) = loss_fn(&eval, batch);
             let (a, f) = displacement(&pred, &target);
+            let [b, st, c] = pred.dims();
+            let as_vec = |t: Tensor<3>| t.into_data().try_into_vec::<f32>().unwrap_or_default();
+            let (pv, tv) = (as_vec(pred), as_vec(target));
+            if pv.len() == b * st * c && tv.len() == b * st * c {
+                pf.extend(crate::openloop::frames(&pv, b, st, c));
+                ef.extend(crate::openloop::frames(&tv, b, st, c));
+            }
             let w = chunk.len() as f64;
             vl += loss.into_scalar::<f32>() as f64 * w;
             ade += a * w;
@@ -385,6 +395,7 @@ fn run_epochs<M: Module + Clone>(
             val_loss: vl / nn,
             val_ade: ade / nn,
             val_fde: fde / nn,
+            val_ols: crate::openloop::open_loop(&pf, &ef).score,
             samples_per_s: train_data.len() as f64 / secs.max(1e-9),
             num_params: model.num_params(),
         };
