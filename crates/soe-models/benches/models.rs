@@ -5,7 +5,6 @@
 
 use burn::module::Module;
 use burn::optim::GradientsParams;
-use burn::prelude::*;
 use criterion::{Criterion, criterion_group, criterion_main};
 use soe_features::scene::LogObservations;
 use soe_features::{build_raster, build_vector};

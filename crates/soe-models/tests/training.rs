@@ -72,11 +72,10 @@ fn same_seed_same_bytes_resume_is_exact_and_the_planner_drives() {
         let a = dir(&format!("{}-a", planner.name()));
         let reports = train(&cfg, &tr, &va, &a, |_| {}).unwrap();
         assert_eq!(reports.len(), 2);
-        assert!(
-            reports
-                .iter()
-                .all(|r| r.train_loss.is_finite() && r.val_ade.is_finite() && r.num_params > 0)
-        );
+        assert!(reports.iter().all(|r| r.train_loss.is_finite()
+            && r.val_ade.is_finite()
+            && (0.0..=1.0).contains(&r.val_ols)
+            && r.num_params > 0));
         assert_eq!(last_epoch(&a), Some(2));
         // Same seed, same bytes.
         let b = dir(&format!("{}-b", planner.name()));
