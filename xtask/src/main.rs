@@ -1,10 +1,12 @@
 //! `cargo xtask`: soe's command line.
 
 mod ci;
+mod generate;
 mod metrics;
 mod pipeline;
 mod render;
 mod sim;
+mod train;
 
 use anyhow::Result;
 use clap::{Parser, Subcommand};
@@ -21,6 +23,12 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Cmd {
+    /// Generate the synthetic world's splits (and, with --report, the difficulty table).
+    Gen(generate::GenArgs),
+    /// Train a learned planner (per-epoch checkpoints, resumable).
+    Train(train::TrainArgs),
+    /// Closed-loop evaluation of a checkpoint or a rule-based planner on a split.
+    Eval(train::EvalArgs),
     /// Simulate scenarios closed loop with a rule-based planner; writes SimLogs and a summary CSV.
     Sim(sim::SimArgs),
     /// nuPlan CLS of SimLogs: per-scenario CSV and a per-type summary.
@@ -42,6 +50,9 @@ fn main() -> Result<()> {
         .with_writer(std::io::stderr)
         .init();
     match Cli::parse().cmd {
+        Cmd::Gen(a) => generate::run(&a),
+        Cmd::Train(a) => train::run_train(&a),
+        Cmd::Eval(a) => train::run_eval(&a),
         Cmd::Sim(a) => sim::run(&a),
         Cmd::Metrics(a) => metrics::run(&a),
         Cmd::Pipeline(a) => pipeline::run(&a),

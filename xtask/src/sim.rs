@@ -120,6 +120,19 @@ pub fn simulate_to(
 ) -> Result<(Vec<SummaryRow>, Vec<soe_metrics::ScenarioScore>)> {
     let mut planner = soe_planners::by_name(planner_name)
         .with_context(|| format!("unknown planner '{planner_name}' (log, idm, pdm)"))?;
+    simulate_with(scenarios, planner.as_mut(), mode, out, batch)
+}
+
+/// Simulates `scenarios` with any planner and writes SimLogs, `summary.csv` and `scores.csv`.
+pub fn simulate_with(
+    scenarios: &[Scenario],
+    planner: &mut dyn soe_sim::Planner,
+    mode: Mode,
+    out: &Path,
+    batch: usize,
+) -> Result<(Vec<SummaryRow>, Vec<soe_metrics::ScenarioScore>)> {
+    let planner_name = planner.name();
+    let planner_name = planner_name.as_str();
     let cfg = SimConfig::nuplan(mode.agent_mode());
     let maps: Vec<MapIndex> = {
         use rayon::prelude::*;
@@ -137,7 +150,7 @@ pub fn simulate_to(
     for (chunk, maps) in scenarios.chunks(batch.max(1)).zip(maps.chunks(batch.max(1))) {
         let eps: Vec<Episode<'_>> =
             chunk.iter().zip(maps).map(|(scenario, map)| Episode { scenario, map }).collect();
-        let logs = simulate_batch(&eps, planner.as_mut(), &cfg);
+        let logs = simulate_batch(&eps, planner, &cfg);
         for (s, log) in chunk.iter().zip(&logs) {
             let file = out.join(format!(
                 "{}.{}.{}.simlog.ron",

@@ -315,7 +315,8 @@ mod tests {
     use soe_scenario::builder;
 
     fn pixel(path: &Path, x: u32, y: u32) -> [u8; 3] {
-        let decoder = png::Decoder::new(std::io::BufReader::new(std::fs::File::open(path).unwrap()));
+        let decoder =
+            png::Decoder::new(std::io::BufReader::new(std::fs::File::open(path).unwrap()));
         let mut reader = decoder.read_info().unwrap();
         let mut buf = vec![0; reader.output_buffer_size()];
         let info = reader.next_frame(&mut buf).unwrap();
@@ -335,7 +336,9 @@ mod tests {
         // The view is centred on the ego's box centre: just beside its heading tick, ego blue.
         assert_eq!(pixel(&out, 400, 405), [EGO.0, EGO.1, EGO.2]);
         // The lead vehicle's centre is 30 m ahead of the ego's rear axle (+x is right).
-        let lead_dx = (s.agents[0].states[s.t0_index].unwrap().x - s.ego[s.t0_index].pose.x - 1.461) * opts.px_per_m;
+        let lead_dx =
+            (s.agents[0].states[s.t0_index].unwrap().x - s.ego[s.t0_index].pose.x - 1.461)
+                * opts.px_per_m;
         let c = agent_colour(AgentType::Vehicle);
         assert_eq!(pixel(&out, (400.0 + lead_dx).round() as u32, 405), [c.0, c.1, c.2]);
         // Far off the road: background.
@@ -344,7 +347,10 @@ mod tests {
         render_gif(&s, None, &gif, &RenderOptions { stride: 30, ..opts }).unwrap();
         let bytes = std::fs::read(&gif).unwrap();
         assert!(bytes.starts_with(b"GIF89a") && bytes.len() > 1000);
-        assert!(render_png(&s, None, 99.0, &out, &opts).is_err(), "a time past the scenario must be refused");
+        assert!(
+            render_png(&s, None, 99.0, &out, &opts).is_err(),
+            "a time past the scenario must be refused"
+        );
         std::fs::remove_dir_all(&dir).ok();
     }
 }

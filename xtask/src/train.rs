@@ -1,0 +1,198 @@
+//! `cargo xtask train` and `cargo xtask eval`: learned planners on the synthetic world.
+
+use crate::sim::{Mode, load_scenarios, simulate_to};
+use anyhow::{Context, Result, bail};
+use clap::{Args, ValueEnum};
+use indicatif::{ProgressBar, ProgressStyle};
+use soe_features::{RasterConfig, VectorConfig};
+use soe_models::data::LogData;
+use soe_models::planner::LearnedPlanner;
+use soe_models::{PlanTfConfig, PlannerKind, RasterCnnConfig, TrainConfig, train};
+use soe_synth::{Split, SynthConfig, generate};
+use std::path::{Path, PathBuf};
+
+#[derive(Copy, Clone, Debug, ValueEnum)]
+pub enum Learned {
+    /// RasterCnn.
+    Raster,
+    /// PlanTf.
+    Plantf,
+}
+
+impl Learned {
+    pub fn kind(self) -> PlannerKind {
+        match self {
+            Learned::Raster => PlannerKind::Raster,
+            Learned::Plantf => PlannerKind::Plantf,
+        }
+    }
+}
+
+/// The training configuration of a profile.
+pub fn train_config(profile: &str, planner: PlannerKind, seed: u64) -> Result<TrainConfig> {
+    let mut c = TrainConfig::default_for(planner, seed);
+    match profile {
+        "tiny" => {
+            c.epochs = 2;
+            c.batch_size = 16;
+            c.sample.stride = 10;
+            c.raster = RasterConfig { size_px: 48, m_per_px: 1.5, history_frames: 1 };
+            c.raster_cnn = RasterCnnConfig {
+                in_channels: c.raster.channels(),
+                widths: [8, 16, 16, 32],
+                head_hidden: 64,
+                future_steps: 16,
+            };
+            c.vector = VectorConfig { max_agents: 8, max_polylines: 16, ..VectorConfig::default() };
+            c.plantf =
+                PlanTfConfig { dim: 32, layers: 1, heads: 2, modes: 3, ..PlanTfConfig::default() };
+        }
+        "default" => {}
+        "paper" => {
+            c.epochs = 25;
+            c.plantf = PlanTfConfig { dim: 128, layers: 4, heads: 8, ..PlanTfConfig::default() };
+        }
+        other => bail!("unknown profile '{other}' (tiny, default, paper)"),
+    }
+    Ok(c)
+}
+
+/// The profile's generated world under `runs/P/data` (generated when missing).
+pub fn world(profile: &str, root: &Path) -> Result<PathBuf> {
+    let data = root.join("data");
+    if !data.join("manifest.json").is_file() {
+        let cfg = SynthConfig::profile(profile)?;
+        generate(&cfg, &data)
+            .with_context(|| format!("generating the {profile} world into {}", data.display()))?;
+    }
+    Ok(data)
+}
+
+#[derive(Args, Debug)]
+pub struct TrainArgs {
+    /// Planner.
+    #[arg(long, value_enum)]
+    pub planner: Learned,
+    /// Run seed.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Profile.
+    #[arg(long, default_value = "default")]
+    pub profile: String,
+    /// Output root (the run goes to OUT/PROFILE/train/PLANNER/seed-K).
+    #[arg(long, default_value = "runs")]
+    pub out: PathBuf,
+}
+
+pub fn run_train(a: &TrainArgs) -> Result<()> {
+    let root = a.out.join(&a.profile);
+    let data = world(&a.profile, &root)?;
+    let cfg = train_config(&a.profile, a.planner.kind(), a.seed)?;
+    let tr = LogData::new(load_scenarios(&data.join(Split::Train.name()))?, &cfg.sample);
+    let va = LogData::new(load_scenarios(&data.join(Split::TrainVal.name()))?, &cfg.sample);
+    let run = root.join("train").join(a.planner.kind().name()).join(format!("seed-{}", a.seed));
+    println!(
+        "train {} seed {}: {} samples ({} held out), {} epochs -> {}",
+        a.planner.kind().name(),
+        a.seed,
+        tr.len(),
+        va.len(),
+        cfg.epochs,
+        run.display()
+    );
+    let bar = ProgressBar::new(cfg.epochs as u64);
+    bar.set_style(
+        ProgressStyle::with_template("{prefix} [{bar:30}] epoch {pos}/{len} {elapsed}")
+            .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
+    bar.set_prefix(format!("train {}", a.planner.kind().name()));
+    if let Some(done) = soe_models::train::last_epoch(&run) {
+        bar.set_position(done as u64);
+    }
+    let reports = train(&cfg, &tr, &va, &run, |r| {
+        bar.inc(1);
+        bar.println(format!(
+            "  epoch {:>2}: train loss {:.4}  val loss {:.4}  val ADE {:.2} m  FDE {:.2} m  {:.0} samples/s  {} params",
+            r.epoch, r.train_loss, r.val_loss, r.val_ade, r.val_fde, r.samples_per_s, r.num_params
+        ));
+    })?;
+    bar.finish_and_clear();
+    println!("trained {} epochs (earlier epochs were already there: resumed)", reports.len());
+    Ok(())
+}
+
+#[derive(Args, Debug)]
+pub struct EvalArgs {
+    /// `ckpt:PATH` (an epoch folder), or log, idm, pdm.
+    #[arg(long)]
+    pub planner: String,
+    /// Split: train, train-val, val, test.
+    #[arg(long, default_value = "val")]
+    pub split: String,
+    /// Agent mode.
+    #[arg(long, value_enum, default_value = "nr")]
+    pub mode: Mode,
+    /// Profile.
+    #[arg(long, default_value = "default")]
+    pub profile: String,
+    /// Output root.
+    #[arg(long, default_value = "runs")]
+    pub out: PathBuf,
+}
+
+pub fn run_eval(a: &EvalArgs) -> Result<()> {
+    let root = a.out.join(&a.profile);
+    let data = world(&a.profile, &root)?;
+    let split = Split::from_name(&a.split)
+        .with_context(|| format!("unknown split '{}' (train, train-val, val, test)", a.split))?;
+    let scenarios = load_scenarios(&data.join(split.name()))?;
+    let (name, out) = match a.planner.strip_prefix("ckpt:") {
+        Some(p) => {
+            let tag = Path::new(p)
+                .components()
+                .rev()
+                .take(3)
+                .map(|c| c.as_os_str().to_string_lossy().into_owned())
+                .collect::<Vec<_>>()
+                .into_iter()
+                .rev()
+                .collect::<Vec<_>>()
+                .join("_");
+            (
+                tag.clone(),
+                root.join("eval").join(format!(
+                    "{tag}_{}_{}",
+                    split.name(),
+                    a.mode.agent_mode().short()
+                )),
+            )
+        }
+        None => (
+            a.planner.clone(),
+            root.join("eval").join(format!(
+                "{}_{}_{}",
+                a.planner,
+                split.name(),
+                a.mode.agent_mode().short()
+            )),
+        ),
+    };
+    let scores = match a.planner.strip_prefix("ckpt:") {
+        Some(p) => {
+            let mut planner = LearnedPlanner::load(Path::new(p), name.clone())?;
+            crate::sim::simulate_with(&scenarios, &mut planner, a.mode, &out, 64)?.1
+        }
+        None => simulate_to(&scenarios, &a.planner, a.mode, &out, 64)?.1,
+    };
+    crate::metrics::print_summary(
+        &format!(
+            "CLS-{} of {name} on {} ({} scenarios); per-scenario scores in {}",
+            a.mode.agent_mode().short().to_uppercase(),
+            split.name(),
+            scores.len(),
+            out.join("scores.csv").display()
+        ),
+        &soe_metrics::summarize(&scores),
+    );
+    Ok(())
+}
