@@ -111,13 +111,18 @@ pub fn run_train(a: &TrainArgs) -> Result<()> {
     }
     let reports = train(&cfg, &tr, &va, &run, |r| {
         bar.inc(1);
-        bar.println(format!(
-            "  epoch {:>2}: train loss {:.4}  val loss {:.4}  val ADE {:.2} m  FDE {:.2} m  {:.0} samples/s  {} params",
-            r.epoch, r.train_loss, r.val_loss, r.val_ade, r.val_fde, r.samples_per_s, r.num_params
+        bar.suspend(|| println!(
+            "  epoch {:>2}: train loss {:.4}  val loss {:.4}  val ADE {:.2} m  FDE {:.2} m  OLS {:.3}  {:.0} samples/s  {} params",
+            r.epoch, r.train_loss, r.val_loss, r.val_ade, r.val_fde, r.val_ols, r.samples_per_s, r.num_params
         ));
     })?;
     bar.finish_and_clear();
-    println!("trained {} epochs (earlier epochs were already there: resumed)", reports.len());
+    let resumed = cfg.epochs - reports.len();
+    if resumed > 0 {
+        println!("trained {} epochs; {resumed} were already there (resumed)", reports.len());
+    } else {
+        println!("trained {} epochs", reports.len());
+    }
     Ok(())
 }
 
