@@ -129,35 +129,46 @@ pub fn generate(cfg: &SynthConfig, out: &Path) -> Result<Manifest, SynthError> {
         path: path.display().to_string(),
         reason: e.to_string(),
     };
-    let mut files = Vec::new();
-    let mut counts: BTreeMap<String, BTreeMap<String, usize>> = BTreeMap::new();
     for split in Split::ALL {
         let dir = out.join(split.name());
         std::fs::create_dir_all(&dir).map_err(|e| io_err(&dir, e))?;
-        let jobs = split_jobs(cfg, split);
-        let written: Vec<ManifestEntry> = jobs
-            .par_iter()
-            .map(|&(f, i)| {
-                let s = generate_one(cfg, split, f, i)?;
-                let text = io::to_ron_string(&s).map_err(|e| SynthError::Invalid {
-                    id: s.id.clone(),
-                    reason: format!("cannot serialise: {e}"),
-                })?;
-                let path = dir.join(format!("{}.ron", s.id));
-                // Exactly what `io::save_scenario` writes, kept as text to hash it.
-                io::write_atomic(&path, text.as_bytes()).map_err(|e| io_err(&path, e))?;
-                let mut h = Fnv::default();
-                h.write(text.as_bytes());
-                Ok(ManifestEntry {
-                    split: split.name().to_string(),
-                    id: s.id,
-                    scenario_type: f.name().to_string(),
-                    bytes: text.len() as u64,
-                    hash: h.hex(),
-                })
+    }
+    // One parallel pass over every split's jobs (better balance than split by split); the
+    // results come back in job order.
+    let jobs: Vec<(Split, ScenarioType, usize)> = Split::ALL
+        .iter()
+        .flat_map(|&sp| split_jobs(cfg, sp).into_iter().map(move |(f, i)| (sp, f, i)))
+        .collect();
+    let files: Vec<ManifestEntry> = jobs
+        .par_iter()
+        .map(|&(split, f, i)| {
+            let s = generate_one(cfg, split, f, i)?;
+            let text = io::to_ron_string(&s).map_err(|e| SynthError::Invalid {
+                id: s.id.clone(),
+                reason: format!("cannot serialise: {e}"),
+            })?;
+            let path = out.join(split.name()).join(format!("{}.ron", s.id));
+            // Exactly what `io::save_scenario` writes, kept as text to hash it.
+            io::write_atomic(&path, text.as_bytes()).map_err(|e| io_err(&path, e))?;
+            let mut h = Fnv::default();
+            h.write(text.as_bytes());
+            Ok(ManifestEntry {
+                split: split.name().to_string(),
+                id: s.id,
+                scenario_type: f.name().to_string(),
+                bytes: text.len() as u64,
+                hash: h.hex(),
             })
-            .collect::<Result<_, SynthError>>()?;
-        let keep: Vec<String> = written.iter().map(|e| format!("{}.ron", e.id)).collect();
+        })
+        .collect::<Result<_, SynthError>>()?;
+    let mut counts: BTreeMap<String, BTreeMap<String, usize>> = BTreeMap::new();
+    for split in Split::ALL {
+        let dir = out.join(split.name());
+        let keep: Vec<String> = files
+            .iter()
+            .filter(|e| e.split == split.name())
+            .map(|e| format!("{}.ron", e.id))
+            .collect();
         let listing = std::fs::read_dir(&dir).map_err(|e| io_err(&dir, e))?;
         for entry in listing.flatten() {
             let name = entry.file_name().to_string_lossy().into_owned();
@@ -166,10 +177,9 @@ pub fn generate(cfg: &SynthConfig, out: &Path) -> Result<Manifest, SynthError> {
             }
         }
         let c = counts.entry(split.name().to_string()).or_default();
-        for e in &written {
+        for e in files.iter().filter(|e| e.split == split.name()) {
             *c.entry(e.scenario_type.clone()).or_default() += 1;
         }
-        files.extend(written);
     }
     let mut h = Fnv::default();
     let mut bytes = 0;

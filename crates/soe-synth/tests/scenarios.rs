@@ -101,10 +101,7 @@ fn simulator_runs_log_replay_and_idm_in_both_modes() {
 
 #[test]
 fn log_replay_stays_close_to_the_expert() {
-    // The log was produced by nuPlan's controller, so replaying it through the same
-    // controller stays close; the worst case is a tight right turn, where the tracker's lag
-    // on the replayed poses adds up to about 1.6 m (see soe-e2e's bound of 1.5 m for a
-    // red-light stop and restart).
+    // Every scenario passed the generator's replay gate; re-checked here independently.
     let s = tiny_val();
     let maps: Vec<MapIndex> = s.iter().map(|x| MapIndex::new(&x.map)).collect();
     let eps: Vec<Episode<'_>> =
@@ -117,7 +114,11 @@ fn log_replay_stays_close_to_the_expert() {
             .iter()
             .map(|st| st.ego.pose.point().distance(sc.ego[sc.log_index(st.iteration)].pose.point()))
             .fold(0.0, f64::max);
-        assert!(worst < 2.0, "{}: {worst} m from the log", sc.id);
+        assert!(
+            worst < soe_synth::record::MAX_REPLAY_DEVIATION,
+            "{}: {worst} m from the log",
+            sc.id
+        );
     }
 }
 

@@ -213,15 +213,21 @@ pub fn build_junction(spec: &JunctionSpec) -> Result<SynthMap, SynthError> {
     for (ai, arm) in arms.iter().enumerate() {
         let (u, n) = (dir(arm.angle), dir(arm.angle).perp());
         let at = |t: f64, d: f64| u * t + n * d;
+        // A straight from t0 to t1 (distances from the centre) with vertices at most
+        // `MAX_SPACING` apart, at lateral offset d.
+        let line = |t0: f64, t1: f64, d: f64| {
+            let k = ((t1 - t0).abs() / super::road::MAX_SPACING).ceil().max(1.0) as usize;
+            (0..=k).map(|i| at(t0 + (t1 - t0) * i as f64 / k as f64, d)).collect::<Vec<_>>()
+        };
         let rb_in = b.roadblock(false);
         let mut approach = Vec::new();
         for i in 0..arm.n_in {
             let (d, dl, dr) = (w * (i as f64 + 0.5), w * i as f64, w * (i + 1) as f64);
             let (far, near) = (h + arm.length_in, h);
             let g = LaneGeom {
-                center: vec![at(far, d), at(near, d)],
-                left: vec![at(far, dl), at(near, dl)],
-                right: vec![at(far, dr), at(near, dr)],
+                center: line(far, near, d),
+                left: line(far, near, dl),
+                right: line(far, near, dr),
             };
             let id = b.lane(rb_in, g, Some(arm.limit))?;
             let sl = b.stop_line(
@@ -240,9 +246,9 @@ pub fn build_junction(spec: &JunctionSpec) -> Result<SynthMap, SynthError> {
             let (d, dl, dr) = (-w * (j as f64 + 0.5), -w * j as f64, -w * (j + 1) as f64);
             let (near, far) = (h, h + arm.length_out);
             let g = LaneGeom {
-                center: vec![at(near, d), at(far, d)],
-                left: vec![at(near, dl), at(far, dl)],
-                right: vec![at(near, dr), at(far, dr)],
+                center: line(near, far, d),
+                left: line(near, far, dl),
+                right: line(near, far, dr),
             };
             exit.push(b.lane(rb_out, g, Some(arm.limit))?);
         }
@@ -250,18 +256,8 @@ pub fn build_junction(spec: &JunctionSpec) -> Result<SynthMap, SynthError> {
             b.neighbours(exit[j - 1], exit[j])?;
         }
         let (wl, wr) = (w * arm.n_in as f64, w * arm.n_out as f64);
-        b.drivable(vec![
-            at(h, 0.0),
-            at(h + arm.length_in, 0.0),
-            at(h + arm.length_in, wl),
-            at(h, wl),
-        ]);
-        b.drivable(vec![
-            at(h, -wr),
-            at(h + arm.length_out, -wr),
-            at(h + arm.length_out, 0.0),
-            at(h, 0.0),
-        ]);
+        b.drivable(ring(&line(h, h + arm.length_in, 0.0), &line(h, h + arm.length_in, wl)));
+        b.drivable(ring(&line(h, h + arm.length_out, -wr), &line(h, h + arm.length_out, 0.0)));
         hull_pts.extend([at(h, wl), at(h, -wr)]);
         if arm.crosswalk {
             let (t0, t1) = (core + 0.5, core + 0.5 + cw);

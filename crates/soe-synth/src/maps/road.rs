@@ -217,6 +217,10 @@ pub fn random_road_spec(rng: &mut Rng, shift: &Shift, o: &RoadOpts, name: &str) 
     }
 }
 
+/// Longest gap between polyline vertices on straights, m (renderers and rasterisers clip
+/// better with vertices near the view).
+pub const MAX_SPACING: f64 = 25.0;
+
 /// Builds the road. Fails on an inconsistent spec (features overlapping, out of range).
 pub fn build_road(spec: &RoadSpec) -> Result<SynthMap, SynthError> {
     let line = DenseLine::integrate(Pose::new(0.0, 0.0, 0.0), &spec.pieces, DENSE_STEP);
@@ -251,7 +255,7 @@ pub fn build_road(spec: &RoadSpec) -> Result<SynthMap, SynthError> {
     let mut entries = Vec::new();
     for win in cuts.windows(2) {
         let (s0, s1) = (win[0], win[1]);
-        let sv = line.sample_s(s0, s1, 0.04, 50.0);
+        let sv = line.sample_s(s0, s1, 0.04, MAX_SPACING);
         let limit = spec.limit_at(s0);
         let is_merge = spec.merge.is_some_and(|m| (m.s - s0).abs() < 1.0);
         let bay = spec.bay.filter(|bs| (bs.s0 - s0).abs() < 1.0);
@@ -348,7 +352,7 @@ pub fn build_road(spec: &RoadSpec) -> Result<SynthMap, SynthError> {
     let mut oncoming = Vec::new();
     if spec.n_bwd > 0 {
         let rb = b.roadblock(false);
-        let sv = line.sample_s(0.0, total, 0.04, 50.0);
+        let sv = line.sample_s(0.0, total, 0.04, MAX_SPACING);
         for j in 0..spec.n_bwd {
             let g = geom(&line, &sv, w * (j as f64 + 0.5), w * j as f64, w * (j + 1) as f64);
             let g = LaneGeom { center: rev(g.center), left: rev(g.left), right: rev(g.right) };
@@ -397,7 +401,7 @@ pub fn build_road(spec: &RoadSpec) -> Result<SynthMap, SynthError> {
         });
     }
     let bay_w = spec.bay.map_or(0.0, |b| b.width);
-    let sv = line.sample_s(0.0, total, 0.04, 50.0);
+    let sv = line.sample_s(0.0, total, 0.04, MAX_SPACING);
     let sidewalks = vec![
         line.offset_polyline(&sv, -wf - bay_w - 2.5),
         rev(line.offset_polyline(&sv, wb + 2.5)),
