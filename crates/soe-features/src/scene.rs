@@ -44,26 +44,7 @@ impl LogObservations {
     /// Every log step's observation of `scenario`.
     pub fn new(scenario: &Scenario) -> Self {
         let n = scenario.timestamps_us.len();
-        let per_step = (0..n)
-            .map(|k| {
-                scenario
-                    .agents
-                    .iter()
-                    .filter_map(|t| {
-                        let s = t.states.get(k).copied().flatten()?;
-                        Some(ObservedAgent {
-                            track_id: t.id,
-                            agent_type: t.agent_type,
-                            pose: s.pose(),
-                            length: t.length,
-                            width: t.width,
-                            vx: s.vx,
-                            vy: s.vy,
-                        })
-                    })
-                    .collect()
-            })
-            .collect();
+        let per_step = (0..n).map(|k| scenario.observed_at(k)).collect();
         let lights = (0..n).map(|k| scenario.lights_at(k)).collect();
         Self { per_step, lights }
     }

@@ -240,22 +240,7 @@ fn frame_at<'a>(
                     scenario.id
                 ))
             })?;
-            let agents = scenario
-                .agents
-                .iter()
-                .filter_map(|t| {
-                    let s = t.states.get(k).copied().flatten()?;
-                    Some(ObservedAgent {
-                        track_id: t.id,
-                        agent_type: t.agent_type,
-                        pose: s.pose(),
-                        length: t.length,
-                        width: t.width,
-                        vx: s.vx,
-                        vy: s.vy,
-                    })
-                })
-                .collect();
+            let agents = scenario.observed_at(k);
             Ok(Frame { ego: ego.pose, agents, lights: scenario.lights_at(k), step: None })
         }
     }

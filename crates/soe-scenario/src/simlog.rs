@@ -128,3 +128,25 @@ pub struct SimLog {
     /// Set when the planner failed and the scenario ended early.
     pub failure: Option<SimFailure>,
 }
+
+impl crate::scenario::Scenario {
+    /// Every object observed in the log at `log_index`, in track order (what non-reactive
+    /// replay shows the ego; nuPlan's `TracksObservation` has no radius filter).
+    pub fn observed_at(&self, log_index: usize) -> Vec<ObservedAgent> {
+        self.agents
+            .iter()
+            .filter_map(|t| {
+                let s = t.states.get(log_index).copied().flatten()?;
+                Some(ObservedAgent {
+                    track_id: t.id,
+                    agent_type: t.agent_type,
+                    pose: s.pose(),
+                    length: t.length,
+                    width: t.width,
+                    vx: s.vx,
+                    vy: s.vy,
+                })
+            })
+            .collect()
+    }
+}
