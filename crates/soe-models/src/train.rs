@@ -272,37 +272,29 @@ pub fn train(
     }
     std::fs::create_dir_all(run)
         .map_err(|e| ModelError::Checkpoint { path: run.to_path_buf(), reason: e.to_string() })?;
+    let dev = crate::cpu_device().autodiff();
+    dev.seed(cfg.seed);
     match cfg.planner {
-        PlannerKind::Raster => {
-            let dev = crate::cpu_device().autodiff();
-            dev.seed(cfg.seed);
-            run_epochs(
-                cfg,
-                train_data,
-                val_data,
-                run,
-                deterministic_ids(cfg.raster_cnn.init(&dev), cfg.seed),
-                &dev,
-                loss_of_raster,
-                |c, d| deterministic_ids(c.raster_cnn.init(d), c.seed),
-                &mut on_epoch,
-            )
-        }
-        PlannerKind::Plantf => {
-            let dev = crate::cpu_device().autodiff();
-            dev.seed(cfg.seed);
-            run_epochs(
-                cfg,
-                train_data,
-                val_data,
-                run,
-                deterministic_ids(cfg.plantf.init(&dev), cfg.seed),
-                &dev,
-                loss_of_plantf,
-                |c, d| deterministic_ids(c.plantf.init(d), c.seed),
-                &mut on_epoch,
-            )
-        }
+        PlannerKind::Raster => run_epochs(
+            cfg,
+            train_data,
+            val_data,
+            run,
+            &dev,
+            loss_of_raster,
+            |c, d| deterministic_ids(c.raster_cnn.init(d), c.seed),
+            &mut on_epoch,
+        ),
+        PlannerKind::Plantf => run_epochs(
+            cfg,
+            train_data,
+            val_data,
+            run,
+            &dev,
+            loss_of_plantf,
+            |c, d| deterministic_ids(c.plantf.init(d), c.seed),
+            &mut on_epoch,
+        ),
     }
 }
 
@@ -312,7 +304,6 @@ fn run_epochs<M: Module + Clone>(
     train_data: &LogData,
     val_data: &LogData,
     run: &Path,
-    fresh: M,
     dev: &Device,
     loss_fn: impl Fn(&M, Batch) -> (Tensor<1>, Tensor<3>, Tensor<3>),
     init: impl Fn(&TrainConfig, &Device) -> M,
@@ -320,7 +311,7 @@ fn run_epochs<M: Module + Clone>(
 ) -> Result<Vec<EpochReport>, ModelError> {
     let steps_per_epoch = train_data.len().div_ceil(cfg.batch_size.max(1));
     let total = steps_per_epoch * cfg.epochs.max(1);
-    let mut model = fresh;
+    let mut model = init(cfg, dev);
     let mut optim = optimizer(&model, &cfg.optim);
     let mut sched = scheduler(&cfg.optim, total).map_err(ModelError::Config)?;
     let mut start = 1;

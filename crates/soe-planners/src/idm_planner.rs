@@ -146,13 +146,7 @@ impl Planner for IdmPlanner {
         inits
             .iter()
             .map(|init| {
-                let ego = init
-                    .scenario
-                    .ego
-                    .get(init.scenario.t0_index)
-                    .ok_or_else(|| PlannerError::new("no ego state at t0"))?;
-                let path = RoutePath::for_route(init.map, init.route_roadblocks, ego.pose)
-                    .ok_or_else(|| PlannerError::new("no lane near the ego to follow"))?;
+                let path = RoutePath::at_start(init)?;
                 self.paths[init.slot] = Some(path);
                 Ok(())
             })

@@ -343,13 +343,7 @@ impl Planner for PdmClosedPlanner {
         inits
             .iter()
             .map(|init| {
-                let ego = init
-                    .scenario
-                    .ego
-                    .get(init.scenario.t0_index)
-                    .ok_or_else(|| PlannerError::new("no ego state at t0"))?;
-                let centre = RoutePath::for_route(init.map, init.route_roadblocks, ego.pose)
-                    .ok_or_else(|| PlannerError::new("no lane near the ego to follow"))?;
+                let centre = RoutePath::at_start(init)?;
                 let paths = self
                     .config
                     .lateral_offsets

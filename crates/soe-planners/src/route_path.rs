@@ -77,6 +77,20 @@ impl RoutePath {
         Self::from_segments(map, &segs)
     }
 
+    /// The route path of a scenario's ego at t0, as both rule-based planners build it once
+    /// in `initialize`.
+    pub fn at_start(
+        init: &soe_sim::PlannerInitialization<'_>,
+    ) -> Result<Self, soe_sim::PlannerError> {
+        let ego = init
+            .scenario
+            .ego
+            .get(init.scenario.t0_index)
+            .ok_or_else(|| soe_sim::PlannerError::new("no ego state at t0"))?;
+        Self::for_route(init.map, init.route_roadblocks, ego.pose)
+            .ok_or_else(|| soe_sim::PlannerError::new("no lane near the ego to follow"))
+    }
+
     /// Total length, m.
     pub fn length(&self) -> f64 {
         self.cum.last().copied().unwrap_or(0.0)
