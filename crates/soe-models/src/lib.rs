@@ -11,6 +11,7 @@ pub mod data;
 pub mod loss;
 pub mod openloop;
 pub mod optim;
+pub mod perf;
 pub mod plantf;
 pub mod raster_cnn;
 
