@@ -1,0 +1,56 @@
+//! Shared helpers: the real data folder (fail loudly when missing) and the closed-loop checks.
+#![allow(dead_code)]
+
+use soe_metrics::{MetricConfig, ScenarioScore, score_batch};
+use soe_scenario::{AgentMode, MapIndex, Scenario};
+use soe_sim::{Episode, SimConfig, simulate_batch};
+use std::path::PathBuf;
+
+/// `<repo>/../shared/data/real/<sub>`; panics with a clear message when it is missing.
+pub fn real(sub: &str) -> PathBuf {
+    let p = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data/real").join(sub);
+    assert!(
+        p.exists(),
+        "the real-data files are missing: expected {} (shared/data/real beside the repository; \
+         see docs/import.md)",
+        p.display()
+    );
+    p
+}
+
+/// Simulates one scenario with a planner in a mode and scores it with nuPlan's settings.
+pub fn run(s: &Scenario, planner: &str, mode: AgentMode) -> ScenarioScore {
+    let map = MapIndex::new(&s.map);
+    let mut p = soe_planners::by_name(planner).expect("planner");
+    let logs =
+        simulate_batch(&[Episode { scenario: s, map: &map }], p.as_mut(), &SimConfig::nuplan(mode));
+    let items = vec![(&logs[0], s, &map)];
+    score_batch(&items, &MetricConfig::nuplan()).remove(0)
+}
+
+/// One line per score: every metric and the reasons behind the weighted terms.
+pub fn describe(s: &ScenarioScore) -> String {
+    let d = s.details.clone().unwrap_or_default();
+    format!(
+        "{} {} {}: score {:.3} | coll {} driv {} dir {} mprog {} | prog {:.3} ({:.1}/{:.1} m) ttc {} (min {:?}) speed {:.3} comf {} {:?} lon_acc {:?} | samples {} failed {:?}",
+        s.scenario_id,
+        s.planner,
+        s.mode.short(),
+        s.score,
+        s.no_ego_at_fault_collisions,
+        s.drivable_area_compliance,
+        s.driving_direction_compliance,
+        s.ego_is_making_progress,
+        s.ego_progress_along_expert_route,
+        d.ego_progress,
+        d.expert_progress,
+        s.time_to_collision_within_bound,
+        d.min_ttc,
+        s.speed_limit_compliance,
+        s.ego_is_comfortable,
+        d.comfort_failed,
+        d.lon_acceleration_range,
+        s.samples,
+        s.flags.sim_failure_reason,
+    )
+}
