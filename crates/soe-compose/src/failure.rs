@@ -109,9 +109,11 @@ mod tests {
     fn sets_partition_the_scenarios() {
         let a = [o("s1", true, 0.0), o("s2", true, 0.0), o("s3", false, 0.9), o("s4", false, 1.0)];
         let b = [o("s1", true, 0.0), o("s2", false, 0.8), o("s3", true, 0.0), o("s4", false, 0.7)];
-        let soe = [o("s1", true, 0.0), o("s2", false, 0.85), o("s3", false, 0.9), o("s4", true, 0.0)];
+        let soe =
+            [o("s1", true, 0.0), o("s2", false, 0.85), o("s3", false, 0.9), o("s4", true, 0.0)];
         let t = FailureSets::new(&a, &b, &soe);
-        let counts: Vec<(usize, usize)> = t.rows.iter().map(|r| (r.scenarios, r.soe_fails)).collect();
+        let counts: Vec<(usize, usize)> =
+            t.rows.iter().map(|r| (r.scenarios, r.soe_fails)).collect();
         assert_eq!(counts, vec![(1, 1), (1, 0), (1, 0), (1, 1)]);
         assert_eq!(t.rows[1].ids, vec!["s2".to_string()]);
         assert!((t.rows[1].mean_soe - 0.85).abs() < 1e-12);

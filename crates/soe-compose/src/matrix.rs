@@ -371,7 +371,10 @@ impl ScoreMatrix {
             for b in 0..m {
                 let cell = &row[b + 1];
                 let v: f64 = cell.parse().map_err(|_| {
-                    err(format!("line {line}, column {}", b + 2), format!("`{cell}` is not a number"))
+                    err(
+                        format!("line {line}, column {}", b + 2),
+                        format!("`{cell}` is not a number"),
+                    )
                 })?;
                 if !v.is_finite() {
                     return Err(err(

@@ -136,7 +136,9 @@ mod tests {
         }
     }
 
-    fn counting(fail_init: bool) -> (Box<dyn Planner>, std::sync::Arc<std::sync::Mutex<Vec<usize>>>) {
+    fn counting(
+        fail_init: bool,
+    ) -> (Box<dyn Planner>, std::sync::Arc<std::sync::Mutex<Vec<usize>>>) {
         let calls = std::sync::Arc::new(std::sync::Mutex::new(Vec::new()));
         let p = Counting { inner: soe_planners::LogReplayPlanner, calls: calls.clone(), fail_init };
         (Box::new(p), calls)
@@ -155,7 +157,10 @@ mod tests {
         assert!(ca.iter().all(|t| t % 3 < 2), "{ca:?}");
         assert!(cb.iter().all(|t| t % 3 == 2), "{cb:?}");
         // One call per planning iteration in total: latency equals one expert's.
-        assert_eq!(ca.len() + cb.len(), log.steps.iter().filter(|s| s.trajectory.is_some()).count());
+        assert_eq!(
+            ca.len() + cb.len(),
+            log.steps.iter().filter(|s| s.trajectory.is_some()).count()
+        );
         for st in log.steps.iter().filter(|s| s.trajectory.is_some()) {
             let want = if st.iteration % 3 < 2 { 0 } else { 1 };
             assert_eq!(st.expert_index, Some(want), "iteration {}", st.iteration);

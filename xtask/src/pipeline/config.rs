@@ -1,0 +1,117 @@
+//! What the pipeline does on a profile: m, the selection split and mode, the experiments.
+//! Profiles are built in; `--config FILE.ron` replaces them (unknown keys are errors).
+
+use anyhow::{Context, Result, bail};
+use serde::{Deserialize, Serialize};
+use soe_compose::StatsConfig;
+use std::path::Path;
+
+/// The pipeline's settings (everything but training, see `crate::train::train_config`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PipelineConfig {
+    /// Training runs (seeds 0..m) per planner.
+    pub seeds: usize,
+    /// Split on which checkpoints and the SoE pair are selected (`val` as in the paper, or
+    /// `train-val`).
+    pub select_split: String,
+    /// Mode of selection (`nr` or `r`).
+    pub select_mode: String,
+    /// The schedule's period n for the main result (the paper: 2).
+    pub period: usize,
+    /// Runs whose every epoch is also scored in the other mode (the OL/CL curves).
+    pub curve_seeds: usize,
+    /// Splits of the Table-1 results.
+    pub test_splits: Vec<String>,
+    /// Rule-based baselines in the table.
+    pub baselines: Vec<String>,
+    /// Periods of the n sweep (on the selection split; empty: no sweep).
+    pub n_sweep: Vec<usize>,
+    /// Sweep every ordered pair (lambda per n) rather than only the chosen one.
+    pub n_sweep_all_pairs: bool,
+    /// Three experts: every ordered triple under round robin.
+    pub triples: bool,
+    /// The ablation: the m best checkpoints of one run instead of m runs.
+    pub same_run_ablation: bool,
+    /// Select on `train-val`, test on `val`, against selecting on `val`.
+    pub selection_robustness: bool,
+    /// Scenarios simulated together in lockstep.
+    pub batch: usize,
+    /// Bootstrap and permutation settings.
+    pub stats: StatsConfig,
+}
+
+impl PipelineConfig {
+    /// A built-in profile.
+    pub fn profile(name: &str) -> Result<Self> {
+        let base = Self {
+            seeds: 4,
+            select_split: "val".into(),
+            select_mode: "nr".into(),
+            period: 2,
+            curve_seeds: 2,
+            test_splits: vec!["val".into(), "test".into()],
+            baselines: vec!["log".into(), "idm".into(), "pdm".into()],
+            n_sweep: vec![2, 3, 4, 5, 6],
+            n_sweep_all_pairs: false,
+            triples: false,
+            same_run_ablation: false,
+            selection_robustness: false,
+            batch: 128,
+            stats: StatsConfig::default(),
+        };
+        Ok(match name {
+            "tiny" => Self {
+                seeds: 2,
+                curve_seeds: 1,
+                n_sweep: vec![2, 3],
+                stats: StatsConfig { resamples: 500, permutations: 2000, ..StatsConfig::default() },
+                ..base
+            },
+            "default" => base,
+            "paper" => Self {
+                n_sweep_all_pairs: true,
+                triples: true,
+                same_run_ablation: true,
+                selection_robustness: true,
+                curve_seeds: 4,
+                ..base
+            },
+            other => bail!("unknown profile '{other}' (tiny, default, paper)"),
+        })
+    }
+
+    /// Reads a RON config file.
+    pub fn from_file(path: &Path) -> Result<Self> {
+        let text = std::fs::read_to_string(path)
+            .with_context(|| format!("{}: cannot read", path.display()))?;
+        let c: Self =
+            ron::from_str(&text).map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
+        c.validate().with_context(|| format!("{}", path.display()))?;
+        Ok(c)
+    }
+
+    /// Values serde cannot check.
+    pub fn validate(&self) -> Result<()> {
+        let split_ok = |s: &str| soe_synth::Split::from_name(s).is_some();
+        if self.seeds < 2 {
+            bail!("seeds = {}: SoE needs at least 2 runs", self.seeds);
+        }
+        if !split_ok(&self.select_split) {
+            bail!("select_split `{}` is not a split", self.select_split);
+        }
+        if let Some(s) = self.test_splits.iter().find(|s| !split_ok(s)) {
+            bail!("test_splits: `{s}` is not a split");
+        }
+        if !["nr", "r"].contains(&self.select_mode.as_str()) {
+            bail!("select_mode `{}` must be nr or r", self.select_mode);
+        }
+        if self.period < 2 || self.n_sweep.iter().any(|n| *n < 2) {
+            bail!("periods must be at least 2");
+        }
+        if self.batch == 0 {
+            bail!("batch must be positive");
+        }
+        Ok(())
+    }
+}

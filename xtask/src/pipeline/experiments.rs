@@ -1,0 +1,309 @@
+//! Per planner: select, compose, test and the paper's experiments, from work items.
+
+use super::cache::{Checkpoint, Item, Policy, Record};
+use super::results::{
+    Ablation, EpochRow, FailureTable, PlannerResults, Robustness, RunResult, SweepRow, TableRow,
+    TripleRow,
+};
+use super::{Ctx, TrainedRun, matrix_stage, mode_of, select_stage};
+use crate::train::Learned;
+use anyhow::{Context, Result};
+use soe_compose::{FailureSets, Schedule};
+use soe_scenario::AgentMode;
+use std::collections::BTreeMap;
+
+const MODES: [AgentMode; 2] = [AgentMode::NonReactive, AgentMode::Reactive];
+
+fn other(m: AgentMode) -> AgentMode {
+    match m {
+        AgentMode::NonReactive => AgentMode::Reactive,
+        AgentMode::Reactive => AgentMode::NonReactive,
+    }
+}
+
+fn soe(a: &Checkpoint, b: &Checkpoint, n: usize) -> Policy {
+    Policy::Soe { experts: vec![a.clone(), b.clone()], schedule: Schedule::period(n) }
+}
+
+/// Mean score per family of a record.
+fn per_family(r: &Record) -> BTreeMap<String, f64> {
+    let mut acc: BTreeMap<String, (f64, usize)> = BTreeMap::new();
+    for row in &r.rows {
+        let e = acc.entry(row.scenario_type.clone()).or_default();
+        e.0 += row.score;
+        e.1 += 1;
+    }
+    acc.into_iter().map(|(k, (s, n))| (k, s / n as f64)).collect()
+}
+
+/// Jaccard overlap of the failing scenarios of two records (1 when neither fails any).
+fn overlap(a: &Record, b: &Record) -> f64 {
+    let fa: std::collections::BTreeSet<String> =
+        a.outcomes().into_iter().filter(|o| o.failed).map(|o| o.id).collect();
+    let fb: std::collections::BTreeSet<String> =
+        b.outcomes().into_iter().filter(|o| o.failed).map(|o| o.id).collect();
+    let union = fa.union(&fb).count();
+    if union == 0 { 1.0 } else { fa.intersection(&fb).count() as f64 / union as f64 }
+}
+
+pub fn planner_results(ctx: &mut Ctx, p: Learned, runs: &[TrainedRun]) -> Result<PlannerResults> {
+    let name = p.kind().name();
+    let cfg = ctx.cfg.clone();
+    let (sel_split, sel_mode) = (cfg.select_split.as_str(), mode_of(&cfg.select_mode));
+
+    // select (plus the other mode for the first curve_seeds runs: the OL/CL figure)
+    let selected = select_stage(ctx, &format!("select {name}"), runs, sel_split, sel_mode)?;
+    let curve_runs = &runs[..cfg.curve_seeds.min(runs.len())];
+    let curves =
+        select_stage(ctx, &format!("curves {name}"), curve_runs, sel_split, other(sel_mode))?;
+    let run_results: Vec<RunResult> = runs
+        .iter()
+        .zip(&selected)
+        .enumerate()
+        .map(|(i, (r, (scores, best)))| RunResult {
+            seed: r.seed,
+            best: best.name.clone(),
+            epochs: r
+                .epochs
+                .iter()
+                .zip(scores)
+                .enumerate()
+                .map(|(e, ((_, rep), s))| EpochRow {
+                    epoch: rep.epoch,
+                    train_loss: rep.train_loss,
+                    val_loss: rep.val_loss,
+                    val_ade: rep.val_ade,
+                    val_ols: rep.val_ols,
+                    cl_select: s.score,
+                    cl_other: curves.get(i).map(|(c, _)| c[e].score),
+                })
+                .collect(),
+        })
+        .collect();
+    let models: Vec<Checkpoint> = selected.iter().map(|(_, c)| c.clone()).collect();
+
+    // compose
+    let (matrix, grid) =
+        matrix_stage(ctx, &format!("compose {name}"), &models, sel_split, sel_mode, cfg.period)?;
+    let stats = matrix.stats(&cfg.stats)?;
+    let best = &stats.pairs[stats.best];
+    let (a, b) = (models[best.a].clone(), models[best.b].clone());
+    let diag: Vec<f64> = (0..models.len()).map(|i| matrix.means[i][i]).collect();
+    let single = (0..models.len()).fold(0, |bi, i| if diag[i] > diag[bi] { i } else { bi });
+    let per_fam: BTreeMap<String, BTreeMap<String, f64>> =
+        (0..models.len()).map(|i| (models[i].name.clone(), per_family(&grid[i][i]))).collect();
+    let mut seed_overlap = Vec::new();
+    for i in 0..models.len() {
+        seed_overlap.push((0..models.len()).map(|j| overlap(&grid[i][i], &grid[j][j])).collect());
+    }
+
+    // test: the chosen SoE, its experts, the single best model
+    let soe_policy = soe(&a, &b, cfg.period);
+    let mut rows: Vec<(String, Policy)> = vec![
+        ("soe".into(), soe_policy.clone()),
+        ("expert a".into(), Policy::Single(a.clone())),
+        ("expert b".into(), Policy::Single(b.clone())),
+    ];
+    if single != best.a && single != best.b {
+        rows.push(("single best".into(), Policy::Single(models[single].clone())));
+    }
+    let mut items = Vec::new();
+    for (_, pol) in &rows {
+        for s in &cfg.test_splits {
+            for m in MODES {
+                items.push(Item::new(pol.clone(), s, m));
+            }
+        }
+    }
+    let recs = ctx.stage(&format!("test {name}"), &items)?;
+    let per = cfg.test_splits.len() * MODES.len();
+    let mut table = Vec::new();
+    for (k, (kind, pol)) in rows.iter().enumerate() {
+        let mut scores = BTreeMap::new();
+        for r in &recs[k * per..(k + 1) * per] {
+            scores.insert(format!("{}-{}", r.split, r.mode), r.mean());
+        }
+        let ms = ctx.store.timing(&items[k * per]).map(|t| t.ms_per_step);
+        table.push(TableRow { kind: kind.clone(), planner: pol.name(), scores, ms_per_step: ms });
+    }
+    // failure sets of the chosen pair on every test split and mode
+    let mut failure_sets = Vec::new();
+    for s in &cfg.test_splits {
+        for m in MODES {
+            let find = |pol: &Policy| {
+                items
+                    .iter()
+                    .position(|it| it.policy == *pol && it.split == *s && it.mode == m.short())
+                    .map(|i| &recs[i])
+            };
+            if let (Some(ra), Some(rb), Some(rs)) = (
+                find(&Policy::Single(a.clone())),
+                find(&Policy::Single(b.clone())),
+                find(&soe_policy),
+            ) {
+                failure_sets.push(FailureTable {
+                    split: s.clone(),
+                    mode: m.short().to_string(),
+                    table: FailureSets::new(&ra.outcomes(), &rb.outcomes(), &rs.outcomes()),
+                });
+            }
+        }
+    }
+    let test_records: Vec<Record> = recs;
+
+    // n sweep
+    let mut n_sweep = Vec::new();
+    for &n in &cfg.n_sweep {
+        let lambda = if cfg.n_sweep_all_pairs {
+            let (mx, _) =
+                matrix_stage(ctx, &format!("sweep {name} n={n}"), &models, sel_split, sel_mode, n)?;
+            Some(mx.lambda())
+        } else {
+            None
+        };
+        let r = ctx.stage(
+            &format!("sweep {name} n={n}"),
+            &[Item::new(soe(&a, &b, n), sel_split, sel_mode)],
+        )?;
+        let score = r[0].mean();
+        n_sweep.push(SweepRow {
+            n,
+            score,
+            theta: score - matrix.means[best.a][best.a].max(matrix.means[best.b][best.b]),
+            lambda,
+        });
+    }
+
+    // three experts under round robin
+    let triples = if cfg.triples && models.len() >= 3 {
+        let mut items = Vec::new();
+        let m = models.len();
+        for i in 0..m {
+            for j in (0..m).filter(|&j| j != i) {
+                for k in (0..m).filter(|&k| k != i && k != j) {
+                    items.push((
+                        [i, j, k],
+                        Item::new(
+                            Policy::Soe {
+                                experts: vec![
+                                    models[i].clone(),
+                                    models[j].clone(),
+                                    models[k].clone(),
+                                ],
+                                schedule: Schedule::RoundRobin,
+                            },
+                            sel_split,
+                            sel_mode,
+                        ),
+                    ));
+                }
+            }
+        }
+        let its: Vec<Item> = items.iter().map(|(_, i)| i.clone()).collect();
+        let recs = ctx.stage(&format!("triples {name}"), &its)?;
+        Some(
+            items
+                .iter()
+                .zip(&recs)
+                .map(|((ix, _), r)| TripleRow {
+                    experts: ix.iter().map(|&i| models[i].name.clone()).collect(),
+                    score: r.mean(),
+                    theta: r.mean() - ix.iter().map(|&i| diag[i]).fold(f64::MIN, f64::max),
+                })
+                .collect(),
+        )
+    } else {
+        None
+    };
+
+    // ablation: the m best checkpoints of the first run
+    let ablation = if cfg.same_run_ablation && runs[0].epochs.len() >= 2 {
+        let mut ranked: Vec<(usize, f64)> =
+            selected[0].0.iter().map(|s| (s.epoch, s.score)).collect();
+        ranked.sort_by(|x, y| y.1.total_cmp(&x.1).then(x.0.cmp(&y.0)));
+        let pick: Vec<Checkpoint> =
+            ranked.iter().take(cfg.seeds).map(|(e, _)| runs[0].epochs[e - 1].0.clone()).collect();
+        let (mx, _) =
+            matrix_stage(ctx, &format!("ablation {name}"), &pick, sel_split, sel_mode, cfg.period)?;
+        Some(Ablation { stats: mx.stats(&cfg.stats)?, matrix: mx.means.clone(), names: mx.names })
+    } else {
+        None
+    };
+
+    // selection robustness: select on train-val, test on val
+    let robustness = if cfg.selection_robustness && sel_split != "train-val" {
+        let tv = select_stage(ctx, &format!("robust-select {name}"), runs, "train-val", sel_mode)?;
+        let tv_models: Vec<Checkpoint> = tv.iter().map(|(_, c)| c.clone()).collect();
+        let (tv_matrix, _) = matrix_stage(
+            ctx,
+            &format!("robust-compose {name}"),
+            &tv_models,
+            "train-val",
+            sel_mode,
+            cfg.period,
+        )?;
+        let (ta, tb) = tv_matrix.best_pair().context("robustness: fewer than two models")?;
+        let on_val = ctx.stage(
+            &format!("robust-test {name}"),
+            &[Item::new(soe(&tv_models[ta], &tv_models[tb], cfg.period), sel_split, sel_mode)],
+        )?;
+        Some(Robustness {
+            train_val_choice: (tv_models[ta].name.clone(), tv_models[tb].name.clone()),
+            train_val_score: tv_matrix.means[ta][tb],
+            test_score_train_val_selected: on_val[0].mean(),
+            test_score_val_selected: matrix.means[best.a][best.b],
+            train_val_matrix: tv_matrix.means.clone(),
+            train_val_names: tv_matrix.names.clone(),
+        })
+    } else {
+        None
+    };
+
+    Ok(PlannerResults {
+        runs: run_results,
+        models: models.iter().map(|c| c.name.clone()).collect(),
+        select_split: sel_split.to_string(),
+        select_mode: sel_mode.short().to_string(),
+        matrix: matrix.means.clone(),
+        stats,
+        chosen: soe_policy.name(),
+        single_best: models[single].name.clone(),
+        table,
+        per_family: per_fam,
+        seed_failure_overlap: seed_overlap,
+        failure_sets,
+        n_sweep,
+        triples,
+        ablation,
+        robustness,
+        records: test_records,
+    })
+}
+
+pub fn baselines(ctx: &mut Ctx) -> Result<Vec<TableRow>> {
+    let cfg = ctx.cfg.clone();
+    let mut items = Vec::new();
+    for b in &cfg.baselines {
+        for s in &cfg.test_splits {
+            for m in MODES {
+                items.push(Item::new(Policy::Baseline(b.clone()), s, m));
+            }
+        }
+    }
+    let recs = ctx.stage("baselines", &items)?;
+    let per = cfg.test_splits.len() * MODES.len();
+    Ok(cfg
+        .baselines
+        .iter()
+        .enumerate()
+        .map(|(k, b)| TableRow {
+            kind: "rule-based".into(),
+            planner: b.clone(),
+            scores: recs[k * per..(k + 1) * per]
+                .iter()
+                .map(|r| (format!("{}-{}", r.split, r.mode), r.mean()))
+                .collect(),
+            ms_per_step: ctx.store.timing(&items[k * per]).map(|t| t.ms_per_step),
+        })
+        .collect())
+}

@@ -1,0 +1,367 @@
+//! `cargo xtask pipeline`: gen, train (m seeds), select, compose, test, experiments, results.
+//!
+//! Every stage is a list of work items whose results live under `runs/P/` keyed by a hash
+//! of their inputs (see [`cache`]); finished items are never redone, so an interrupted run
+//! resumes, and `--shard i/N` computes every N-th item of the first unfinished stage so that
+//! machines can share the work (`cargo xtask merge` joins their outputs).
+
+pub mod cache;
+pub mod config;
+mod experiments;
+pub mod results;
+
+use crate::train::{Learned, train_config, world};
+use anyhow::{Context, Result, bail};
+use cache::{Checkpoint, Item, Policy, Record, SplitData, Store};
+use clap::Args;
+use config::PipelineConfig;
+use indicatif::{ProgressBar, ProgressStyle};
+use soe_compose::{EpochScore, Schedule, ScoreMatrix, best_epoch};
+use soe_models::data::LogData;
+use soe_scenario::AgentMode;
+use soe_synth::Split;
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+
+#[derive(Args, Debug)]
+pub struct PipelineArgs {
+    /// Profile: tiny, default or paper.
+    #[arg(long, default_value = "default")]
+    pub profile: String,
+    /// Learned planners: raster, plantf or all.
+    #[arg(long, default_value = "all")]
+    pub planner: String,
+    /// Replace the profile's pipeline settings with a RON file.
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+    /// Switch on an experiment the profile leaves off (triples, ablation, robustness,
+    /// sweep-all-pairs); repeatable.
+    #[arg(long = "with")]
+    pub with: Vec<String>,
+    /// Compute only every N-th work item, starting at i (`i/N`), of the first unfinished stage.
+    #[arg(long)]
+    pub shard: Option<String>,
+    /// Output root (the run goes to OUT/PROFILE).
+    #[arg(long, default_value = "runs")]
+    pub out: PathBuf,
+}
+
+/// `i/N`.
+#[derive(Debug, Clone, Copy)]
+pub struct Shard {
+    pub index: usize,
+    pub count: usize,
+}
+
+impl Shard {
+    pub fn parse(s: &str) -> Result<Self> {
+        let (i, n) = s.split_once('/').with_context(|| format!("--shard `{s}`: expected i/N"))?;
+        let (index, count): (usize, usize) = (
+            i.trim().parse().with_context(|| format!("--shard `{s}`: bad i"))?,
+            n.trim().parse().with_context(|| format!("--shard `{s}`: bad N"))?,
+        );
+        if count == 0 || index >= count {
+            bail!("--shard `{s}`: need 0 <= i < N");
+        }
+        Ok(Self { index, count })
+    }
+
+    fn mine(&self, k: usize) -> bool {
+        k % self.count == self.index
+    }
+}
+
+/// Everything the stages share.
+pub struct Ctx {
+    pub root: PathBuf,
+    pub data: PathBuf,
+    pub profile: String,
+    pub cfg: PipelineConfig,
+    pub store: Store,
+    pub shard: Option<Shard>,
+    splits: BTreeMap<String, SplitData>,
+}
+
+/// A stage could not finish in this shard: other shards' items are missing.
+#[derive(Debug)]
+pub struct Incomplete(pub String);
+
+impl std::fmt::Display for Incomplete {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "stage `{}` waits for other shards", self.0)
+    }
+}
+
+impl std::error::Error for Incomplete {}
+
+fn bar(len: usize, prefix: String) -> ProgressBar {
+    let b = ProgressBar::new(len as u64);
+    b.set_style(
+        ProgressStyle::with_template("{prefix:>28} [{bar:30}] {pos}/{len} {elapsed} (eta {eta})")
+            .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
+    b.set_prefix(prefix);
+    b
+}
+
+pub fn mode_of(s: &str) -> AgentMode {
+    if s == "r" { AgentMode::Reactive } else { AgentMode::NonReactive }
+}
+
+impl Ctx {
+    fn split(&mut self, name: &str) -> Result<&SplitData> {
+        if !self.splits.contains_key(name) {
+            let d = SplitData::load(&self.data.join(name))?;
+            self.splits.insert(name.to_string(), d);
+        }
+        self.splits.get(name).context("split cache")
+    }
+
+    /// Records of every item, computing the missing ones (this shard's share).
+    pub fn stage(&mut self, name: &str, items: &[Item]) -> Result<Vec<Record>> {
+        let mut out: Vec<Option<Record>> = Vec::with_capacity(items.len());
+        for it in items {
+            out.push(self.store.get(it)?);
+        }
+        let todo: Vec<usize> = (0..items.len())
+            .filter(|&k| out[k].is_none() && self.shard.is_none_or(|s| s.mine(k)))
+            .collect();
+        if !todo.is_empty() {
+            let b = bar(todo.len(), name.to_string());
+            for &k in &todo {
+                let item = &items[k];
+                b.set_message(item.policy.name());
+                self.split(&item.split)?;
+                let data = self.splits.get(&item.split).context("split cache")?;
+                let rec = self.store.evaluate(item, data).with_context(|| {
+                    format!("{name}: {} on {} ({})", item.policy.name(), item.split, item.mode)
+                })?;
+                out[k] = Some(rec);
+                b.inc(1);
+            }
+            b.finish_and_clear();
+        }
+        if out.iter().any(Option::is_none) {
+            return Err(Incomplete(name.to_string()).into());
+        }
+        Ok(out.into_iter().flatten().collect())
+    }
+}
+
+/// One trained run's checkpoints and per-epoch reports.
+pub struct TrainedRun {
+    pub seed: u64,
+    pub epochs: Vec<(Checkpoint, soe_models::EpochReport)>,
+}
+
+fn train_stage(ctx: &Ctx, planner: Learned) -> Result<Vec<TrainedRun>> {
+    let kind = planner.kind();
+    let train_dir = ctx.data.join(Split::Train.name());
+    let val_dir = ctx.data.join(Split::TrainVal.name());
+    let mut loaded: Option<(LogData, LogData)> = None;
+    let mut runs = Vec::new();
+    let mut waiting = false;
+    for seed in 0..ctx.cfg.seeds as u64 {
+        let cfg = train_config(&ctx.profile, kind, seed)?;
+        // The folder is keyed by the configuration (seed aside), so a changed config trains anew.
+        let mut keyed = cfg.clone();
+        keyed.seed = 0;
+        let ckey = cache::key_of(serde_json::to_string(&keyed)?.as_bytes());
+        let run = ctx
+            .root
+            .join("train")
+            .join(format!("{}-{}", kind.name(), &ckey[..12]))
+            .join(format!("seed-{seed}"));
+        let done = soe_models::train::last_epoch(&run).unwrap_or(0);
+        if done < cfg.epochs {
+            if ctx.shard.is_some_and(|s| !s.mine(seed as usize)) {
+                waiting = true;
+                continue;
+            }
+            if loaded.is_none() {
+                let tr = LogData::new(crate::sim::load_scenarios(&train_dir)?, &cfg.sample);
+                let va = LogData::new(crate::sim::load_scenarios(&val_dir)?, &cfg.sample);
+                loaded = Some((tr, va));
+            }
+            let (tr, va) = loaded.as_ref().context("training data")?;
+            let b = bar(cfg.epochs, format!("train {} seed {seed}", kind.name()));
+            b.set_position(done as u64);
+            soe_models::train(&cfg, tr, va, &run, |r| {
+                b.inc(1);
+                b.suspend(|| {
+                    println!(
+                        "  {} seed {seed} epoch {:>2}: loss {:.3} val {:.3} ADE {:.2} m OLS {:.3} ({:.0} samples/s)",
+                        kind.name(),
+                        r.epoch,
+                        r.train_loss,
+                        r.val_loss,
+                        r.val_ade,
+                        r.val_ols,
+                        r.samples_per_s
+                    )
+                });
+            })
+            .with_context(|| format!("training {} seed {seed} in {}", kind.name(), run.display()))?;
+            b.finish_and_clear();
+        }
+        let mut epochs = Vec::new();
+        for e in 1..=cfg.epochs {
+            let dir = soe_models::train::epoch_dir(&run, e);
+            let meta = soe_models::train::read_meta(&dir)?;
+            epochs.push((
+                Checkpoint::open(&dir, format!("{}-s{seed}e{e}", kind.name()))?,
+                meta.report,
+            ));
+        }
+        runs.push(TrainedRun { seed, epochs });
+    }
+    if waiting {
+        return Err(Incomplete(format!("train {}", kind.name())).into());
+    }
+    Ok(runs)
+}
+
+/// The matrix of `models` on (split, mode): every ordered pair under Period(n) and the diagonal.
+pub fn matrix_stage(
+    ctx: &mut Ctx,
+    name: &str,
+    models: &[Checkpoint],
+    split: &str,
+    mode: AgentMode,
+    n: usize,
+) -> Result<(ScoreMatrix, Vec<Vec<Record>>)> {
+    let m = models.len();
+    let mut items = Vec::new();
+    for a in 0..m {
+        for b in 0..m {
+            let policy = if a == b {
+                Policy::Single(models[a].clone())
+            } else {
+                Policy::Soe {
+                    experts: vec![models[a].clone(), models[b].clone()],
+                    schedule: Schedule::period(n),
+                }
+            };
+            items.push(Item::new(policy, split, mode));
+        }
+    }
+    let recs = ctx.stage(name, &items)?;
+    let grid: Vec<Vec<Record>> = recs.chunks(m).map(|r| r.to_vec()).collect();
+    let scenarios: Vec<String> = grid[0][0].rows.iter().map(|r| r.scenario_id.clone()).collect();
+    let cells = grid
+        .iter()
+        .map(|row| row.iter().map(|r| r.rows.iter().map(|x| x.score).collect()).collect())
+        .collect();
+    let names = models.iter().map(|c| c.name.clone()).collect();
+    Ok((ScoreMatrix::from_per_scenario(names, scenarios, cells)?, grid))
+}
+
+/// Per-run selection on (split, mode): every epoch scored, the best kept.
+pub fn select_stage(
+    ctx: &mut Ctx,
+    name: &str,
+    runs: &[TrainedRun],
+    split: &str,
+    mode: AgentMode,
+) -> Result<Vec<(Vec<EpochScore>, Checkpoint)>> {
+    let items: Vec<Item> = runs
+        .iter()
+        .flat_map(|r| {
+            r.epochs.iter().map(|(c, _)| Item::new(Policy::Single(c.clone()), split, mode))
+        })
+        .collect();
+    let recs = ctx.stage(name, &items)?;
+    let mut out = Vec::new();
+    let mut k = 0;
+    for r in runs {
+        let scores: Vec<EpochScore> = r
+            .epochs
+            .iter()
+            .enumerate()
+            .map(|(i, _)| EpochScore { epoch: i + 1, score: recs[k + i].mean() })
+            .collect();
+        k += r.epochs.len();
+        let best =
+            best_epoch(&scores).with_context(|| format!("seed {}: no finite score", r.seed))?;
+        out.push((scores, r.epochs[best.epoch - 1].0.clone()));
+    }
+    Ok(out)
+}
+
+pub fn run(a: &PipelineArgs) -> Result<()> {
+    let t0 = std::time::Instant::now();
+    let mut cfg = match &a.config {
+        Some(p) => PipelineConfig::from_file(p)?,
+        None => PipelineConfig::profile(&a.profile)?,
+    };
+    for w in &a.with {
+        match w.as_str() {
+            "triples" => cfg.triples = true,
+            "ablation" => cfg.same_run_ablation = true,
+            "robustness" => cfg.selection_robustness = true,
+            "sweep-all-pairs" => cfg.n_sweep_all_pairs = true,
+            other => bail!(
+                "--with {other}: unknown experiment (triples, ablation, robustness, sweep-all-pairs)"
+            ),
+        }
+    }
+    cfg.validate()?;
+    let planners: Vec<Learned> = match a.planner.as_str() {
+        "raster" => vec![Learned::Raster],
+        "plantf" => vec![Learned::Plantf],
+        "all" => vec![Learned::Raster, Learned::Plantf],
+        other => bail!("--planner {other}: expected raster, plantf or all"),
+    };
+    let shard = a.shard.as_deref().map(Shard::parse).transpose()?;
+    let root = a.out.join(&a.profile);
+    let data = world(&a.profile, &root)?;
+    let manifest: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(data.join("manifest.json")).context("manifest.json")?,
+    )
+    .context("manifest.json")?;
+    let world_hash =
+        manifest.get("content_hash").and_then(|v| v.as_str()).unwrap_or("unknown").to_string();
+    println!("pipeline {}: world {} in {}", a.profile, world_hash, data.display());
+    let store = Store { dir: root.join("eval"), world_hash: world_hash.clone(), batch: cfg.batch };
+    let mut ctx = Ctx {
+        root: root.clone(),
+        data,
+        profile: a.profile.clone(),
+        cfg,
+        store,
+        shard,
+        splits: BTreeMap::new(),
+    };
+    match run_stages(&mut ctx, &planners, &manifest) {
+        Ok(()) => {
+            println!(
+                "pipeline {} finished in {:.1} min",
+                a.profile,
+                t0.elapsed().as_secs_f64() / 60.0
+            );
+            Ok(())
+        }
+        Err(e) if e.downcast_ref::<Incomplete>().is_some() => {
+            println!(
+                "shard {}: {e}; its share is done. Merge the shards' outputs \
+                 (cargo xtask merge --into DIR SHARD_DIRS...) and run again.",
+                a.shard.as_deref().unwrap_or("?")
+            );
+            Ok(())
+        }
+        Err(e) => Err(e),
+    }
+}
+
+fn run_stages(ctx: &mut Ctx, planners: &[Learned], manifest: &serde_json::Value) -> Result<()> {
+    let mut out = results::Results::new(ctx, manifest);
+    for &p in planners {
+        let runs = train_stage(ctx, p)?;
+        let r = experiments::planner_results(ctx, p, &runs)?;
+        out.planners.insert(p.kind().name().to_string(), r);
+    }
+    out.baselines = experiments::baselines(ctx)?;
+    results::write(ctx, &out)?;
+    results::print_tables(ctx, &out);
+    Ok(())
+}
