@@ -136,9 +136,12 @@ class PlanTf(nn.Module):
         invalid = ~x["map_point_valid"].unsqueeze(-1)
         f1 = self.point_mlp(x["map_points"].reshape(b * m * p, mc)).reshape(b, m, p, 2 * d)
         f1 = f1.masked_fill(invalid, 0.0)
-        pooled = f1.max(dim=2, keepdim=True).values.expand(b, m, p, 2 * d)
-        f2 = self.point_mlp2(torch.cat([f1, pooled], 3).reshape(b * m * p, 4 * d)).reshape(
-            b, m, p, d)
+        # point_mlp2(cat(f1, max_p f1)) with its first linear split by weight columns, as in
+        # plantf.rs's point_mlp2_of: per-point f1 @ W_top, per-polyline max @ W_bottom + bias.
+        lin = self.point_mlp2.a
+        pooled = f1.max(dim=2, keepdim=True).values
+        h = F.linear(f1, lin.weight[:, :2 * d]) + F.linear(pooled, lin.weight[:, 2 * d:], lin.bias)
+        f2 = self.point_mlp2.b(F.relu(self.point_mlp2.norm(h)))
         poly = f2.masked_fill(invalid, 0.0).max(dim=2).values
         has = x["map_has_speed"]
         speed = self.speed_mlp(x["map_speed"]) * has + self.speed_unknown(

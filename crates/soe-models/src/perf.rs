@@ -215,6 +215,13 @@ fn features(kind: PlannerKind, cfg: &TrainConfig, opts: &PerfOptions) -> (f64, f
     let map = soe_scenario::MapIndex::new(&s.map);
     let obs = soe_features::scene::LogObservations::new(&s);
     let scene = obs.scene(&s, &map, s.t0_index, cfg.sample.history);
+    let ok = match kind {
+        PlannerKind::Raster => soe_features::build_raster(&scene, &cfg.raster).is_ok(),
+        PlannerKind::Plantf => soe_features::build_vector(&scene, &cfg.vector).is_ok(),
+    };
+    if !ok {
+        return (f64::NAN, f64::NAN);
+    }
     timed(opts.warmup, opts.iters_b1, || match kind {
         PlannerKind::Raster => {
             black_box(soe_features::build_raster(&scene, &cfg.raster).ok());
@@ -240,4 +247,29 @@ pub fn num_params() -> Vec<(String, usize)> {
             (k.name().to_string(), n)
         })
         .collect()
+}
+
+/// What `benches/torch_models.py` prints.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TorchReport {
+    /// `pytorch`.
+    pub framework: String,
+    /// torch's version.
+    pub version: String,
+    /// Compute threads.
+    pub threads: usize,
+    /// Trainable parameters per model.
+    pub params: std::collections::BTreeMap<String, usize>,
+    /// Timed cases.
+    pub rows: Vec<PerfRow>,
+}
+
+/// Parses the PyTorch script's output.
+pub fn parse_torch_report(json: &[u8]) -> Result<TorchReport, String> {
+    serde_json::from_slice(json).map_err(|e| e.to_string())
+}
+
+/// Every round's rows of both frameworks as one JSON document.
+pub fn rounds_json(burn: &[Vec<PerfRow>], torch: &[Vec<PerfRow>]) -> String {
+    serde_json::json!({ "burn": burn, "pytorch": torch }).to_string()
 }

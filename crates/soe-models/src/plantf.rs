@@ -188,6 +188,24 @@ impl PlanTfConfig {
 }
 
 impl PlanTf {
+    /// PointNet's second stage, `point_mlp2(cat(f1, max_p f1))` for `f1 [b, m, p, 2d]`, with
+    /// its first linear layer split by rows of the weight: `f1 · W_top` per point plus
+    /// `max_p f1 · W_bottom + bias` once per polyline, broadcast over the points. The same
+    /// function (up to float rounding) with no `[b·m·p, 4d]` concatenation and half the
+    /// multiply-adds of that layer; the checkpoint layout is unchanged.
+    fn point_mlp2_of(&self, f1: Tensor<4>, [b, m, p]: [usize; 3], d: usize) -> Tensor<4> {
+        use burn::tensor::module::linear;
+        let lin = &self.point_mlp2.a;
+        let w = lin.weight.val();
+        let (w_top, w_bottom) = (w.clone().narrow(0, 0, 2 * d), w.narrow(0, 2 * d, 2 * d));
+        let pooled = f1.clone().max_dim(2).reshape([b * m, 2 * d]);
+        let per_poly = linear(pooled, w_bottom, lin.bias.as_ref().map(|x| x.val()));
+        let per_point = linear(f1.reshape([b * m * p, 2 * d]), w_top, None);
+        let h = per_point.reshape([b * m, p, 2 * d]) + per_poly.reshape([b * m, 1, 2 * d]);
+        let h = relu(self.point_mlp2.norm.forward(h));
+        self.point_mlp2.b.forward(h).reshape([b, m, p, d])
+    }
+
     /// One forward pass.
     pub fn forward(&self, x: PlanTfInput) -> PlanTfOutput {
         let device = x.agent_history.device();
@@ -218,11 +236,7 @@ impl PlanTf {
         let f1 =
             self.point_mlp.forward(x.map_points.reshape([b * m * p, mc])).reshape([b, m, p, 2 * d]);
         let f1 = f1.mask_fill(valid.clone().bool_not(), 0.0);
-        let pooled = f1.clone().max_dim(2).repeat_dim(2, p);
-        let f2 = self
-            .point_mlp2
-            .forward(Tensor::cat(vec![f1, pooled], 3).reshape([b * m * p, 4 * d]))
-            .reshape([b, m, p, d]);
+        let f2 = self.point_mlp2_of(f1, [b, m, p], d);
         let valid_d = x.map_point_valid.reshape([b, m, p, 1]).repeat_dim(3, d);
         let poly = f2.mask_fill(valid_d.bool_not(), 0.0).max_dim(2).reshape([b, m, d]);
         let speed = self.speed_mlp.forward(x.map_speed) * x.map_has_speed.clone()
