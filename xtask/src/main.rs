@@ -2,6 +2,7 @@
 
 mod ci;
 mod generate;
+mod import;
 mod metrics;
 mod pipeline;
 mod render;
@@ -37,6 +38,8 @@ enum Cmd {
     Pipeline(pipeline::PipelineArgs),
     /// Bird's-eye render of a scenario or a SimLog: PNG at one time, GIF of the whole run.
     Render(render::RenderArgs),
+    /// Real recorded logs (Argoverse 2, CommonRoad) to soe scenario files.
+    Import(import::ImportArgs),
     /// rustfmt --check, clippy -D warnings and the workspace tests, as CI runs them.
     Ci,
 }
@@ -57,6 +60,7 @@ fn main() -> Result<()> {
         Cmd::Metrics(a) => metrics::run(&a),
         Cmd::Pipeline(a) => pipeline::run(&a),
         Cmd::Render(a) => render::run(&a),
+        Cmd::Import(a) => import::run(&a),
         Cmd::Ci => ci::run(),
     }
 }

@@ -56,6 +56,26 @@ pub(crate) fn velocities(p: &[Point], t_us: &[i64]) -> Vec<Point> {
         .collect()
 }
 
+/// Rear-axle poses and map-frame velocities of an ego recorded at its box centre: the axle
+/// is `rear_axle_to_center` behind the centre along the heading, and its velocity is the
+/// centre velocity less `omega x d` (the yaw rate's lateral part at the centre).
+pub(crate) fn ego_from_centre(
+    centre: &[Pose],
+    vel: &[Point],
+    t_us: &[i64],
+) -> (Vec<Pose>, Vec<Point>) {
+    let d = EGO.rear_axle_to_center();
+    let h = unwrap_angles(&centre.iter().map(|p| p.heading).collect::<Vec<_>>());
+    let w = derivative(&h, t_us);
+    let poses = centre.iter().map(|c| EGO.rear_axle_pose(*c)).collect();
+    let v = vel
+        .iter()
+        .zip(h.iter().zip(&w))
+        .map(|(v, (h, w))| *v - Point::new(-h.sin(), h.cos()) * (w * d))
+        .collect();
+    (poses, v)
+}
+
 /// Body-frame ego states: velocity from the source (or differences of the rear-axle
 /// positions), yaw rate and accelerations from differences.
 fn ego_states(raw: &RawLog) -> Vec<EgoState> {

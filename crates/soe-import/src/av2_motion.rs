@@ -6,7 +6,7 @@
 //! it along the heading, and its rear-axle velocity is the centre velocity less the yaw
 //! rate's lateral part. AV2 gives no object sizes: [`default_size`] fills them.
 
-use crate::assemble::{EGO, RawLog, assemble};
+use crate::assemble::{RawLog, assemble, ego_from_centre};
 use crate::error::ImportError;
 use crate::mapbuild::build_map;
 use parquet::file::reader::{FileReader, SerializedFileReader};
@@ -170,9 +170,8 @@ pub fn import_av2_motion(parquet: &Path, map_json: &Path) -> Result<Scenario, Im
     let Some((_, ego_rows)) = tracks.remove(EGO_TRACK) else {
         return Err(ImportError::content(parquet, "column `track_id`", "no `AV` track (the ego)"));
     };
-    let mut ego = Vec::with_capacity(n);
-    let mut ego_velocity = Vec::with_capacity(n);
-    let d = EGO.rear_axle_to_center();
+    let mut centre = Vec::with_capacity(n);
+    let mut velocity = Vec::with_capacity(n);
     for (k, r) in ego_rows.iter().enumerate() {
         let Some(r) = r else {
             return Err(ImportError::content(
@@ -181,18 +180,11 @@ pub fn import_av2_motion(parquet: &Path, map_json: &Path) -> Result<Scenario, Im
                 "ego row missing",
             ));
         };
-        ego.push(EGO.rear_axle_pose(Pose::new(r.x, r.y, r.heading)));
-        ego_velocity.push(Point::new(r.vx, r.vy));
+        centre.push(Pose::new(r.x, r.y, r.heading));
+        velocity.push(Point::new(r.vx, r.vy));
     }
-    // Rear-axle velocity = centre velocity - omega x (d along the heading).
-    let headings: Vec<f64> = ego.iter().map(|p| p.heading).collect();
-    let h = soe_scenario::geometry::unwrap_angles(&headings);
-    for k in 0..n {
-        let (a, b) = (k.saturating_sub(1), (k + 1).min(n - 1));
-        let w = if b > a { (h[b] - h[a]) / ((b - a) as f64 * 0.1) } else { 0.0 };
-        let left = Point::new(-h[k].sin(), h[k].cos());
-        ego_velocity[k] -= left * (w * d);
-    }
+    let timestamps_us: Vec<i64> = (0..n as i64).map(|k| k * LOG_INTERVAL_US).collect();
+    let (ego, ego_velocity) = ego_from_centre(&centre, &velocity, &timestamps_us);
     let mut agents = Vec::new();
     for (tid, (kind, states)) in tracks {
         let Some((agent_type, length, width, height)) = default_size(&kind) else {
@@ -230,7 +222,7 @@ pub fn import_av2_motion(parquet: &Path, map_json: &Path) -> Result<Scenario, Im
     });
     let raw = RawLog {
         id: format!("av2_{}", sid.trim_start_matches("scenario_")),
-        timestamps_us: (0..n as i64).map(|k| k * LOG_INTERVAL_US).collect(),
+        timestamps_us,
         ego,
         ego_velocity: Some(ego_velocity),
         agents,

@@ -11,10 +11,16 @@ mod assemble;
 mod av2_map;
 #[cfg(feature = "av2")]
 mod av2_motion;
+#[cfg(feature = "av2")]
+mod av2_sensor;
+mod commonroad;
 mod error;
 mod mapbuild;
 
 pub use assemble::{EGO, HISTORY_STEPS, MIN_ITERATIONS};
 #[cfg(feature = "av2")]
 pub use av2_motion::{EGO_TRACK, default_size, import_av2_motion};
+#[cfg(feature = "av2")]
+pub use av2_sensor::{import_av2_sensor, sensor_category};
+pub use commonroad::{choose_ego, import_commonroad};
 pub use error::ImportError;

@@ -8,7 +8,8 @@ pub const LOG_HORIZON_S: f64 = 8.0;
 
 /// Log replay: at iteration i, the expert's future rear-axle poses from the log. Past the end
 /// of the log the last pose is extrapolated at the last logged speed, so that the horizon is
-/// always 8 s (the devkit hands over whatever the log holds).
+/// always 8 s in time, also where real logs' steps are a little shorter than 0.1 s (the
+/// devkit hands over whatever the log holds).
 #[derive(Debug, Default, Clone)]
 pub struct LogReplayPlanner;
 
@@ -44,7 +45,9 @@ impl Planner for LogReplayPlanner {
                 let dir = last.pose.direction();
                 let mut t = last.timestamp_us;
                 let mut p = last.pose;
-                while points.len() < steps + 1 {
+                // Real logs jitter around 0.1 s: 80 steps can fall short of 8 s in time.
+                let horizon_end = s.timestamps_us[k0] + (LOG_HORIZON_S * 1e6).round() as i64;
+                while points.len() < steps + 1 || t < horizon_end {
                     t += soe_scenario::LOG_INTERVAL_US;
                     p = Pose::new(p.x + dir.x * speed * 0.1, p.y + dir.y * speed * 0.1, p.heading);
                     points.push(TrajectoryPoint { timestamp_us: t, pose: p });
