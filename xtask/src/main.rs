@@ -1,5 +1,6 @@
 //! `cargo xtask`: soe's command line.
 
+mod bench;
 mod ci;
 mod generate;
 mod import;
@@ -40,6 +41,8 @@ enum Cmd {
     Render(render::RenderArgs),
     /// Real recorded logs (Argoverse 2, CommonRoad) to soe scenario files.
     Import(import::ImportArgs),
+    /// Model latency and training throughput, Burn and (--torch) PyTorch side by side.
+    Bench(bench::BenchArgs),
     /// rustfmt --check, clippy -D warnings and the workspace tests, as CI runs them.
     Ci,
 }
@@ -61,6 +64,7 @@ fn main() -> Result<()> {
         Cmd::Pipeline(a) => pipeline::run(&a),
         Cmd::Render(a) => render::run(&a),
         Cmd::Import(a) => import::run(&a),
+        Cmd::Bench(a) => bench::run(&a),
         Cmd::Ci => ci::run(),
     }
 }
