@@ -2,7 +2,7 @@
 //! 150 iterations), the ego log, the agents within sensor range, the light series, the route
 //! and the mission goal; and the quality gate every expert log must pass.
 //!
-//! Numbers are rounded (map to 0.1 mm, agents to 1 mm, the ego to 0.01 mm) so that files stay
+//! Numbers are rounded (map to 0.1 mm, the ego to 0.1 mm, agents to 1 cm and 1 mrad) so that files stay
 //! small and print the same everywhere; rounding is far below any metric's resolution.
 
 use crate::world::{EGO, Frame, World};
@@ -14,8 +14,13 @@ use soe_scenario::{
 };
 use std::collections::BTreeMap;
 
-/// Agents farther than this from the ego centre are not recorded (sensor range), m.
-pub const SENSOR_RANGE: f64 = 70.0;
+/// Agents farther than this from [`SENSOR_AHEAD`] m ahead of the ego centre are not
+/// recorded (sensor range: 60 m ahead, 40 m behind), m. Wider than every planner's and
+/// feature builder's view (the raster spans 72 m, the vector features keep 32 agents), and
+/// the agent tracks are most of a file.
+pub const SENSOR_RANGE: f64 = 50.0;
+/// How far ahead of the ego centre the sensor range is centred, m.
+pub const SENSOR_AHEAD: f64 = 10.0;
 
 fn r(x: f64, q: f64) -> f64 {
     let y = (x * q).round() / q;
@@ -77,21 +82,22 @@ pub fn to_scenario(
         .iter()
         .map(|f| {
             let mut e = f.ego;
-            e.pose = Pose::new(r(e.pose.x, 1e5), r(e.pose.y, 1e5), r(e.pose.heading, 1e6));
-            e.vx = r(e.vx, 1e5);
+            e.pose = Pose::new(r(e.pose.x, 1e4), r(e.pose.y, 1e4), r(e.pose.heading, 1e5));
+            e.vx = r(e.vx, 1e4);
             e.vy = 0.0;
-            e.ax = r(e.ax, 1e5);
-            e.ay = r(e.ay, 1e5);
-            e.steering_angle = r(e.steering_angle, 1e6);
-            e.steering_rate = r(e.steering_rate, 1e5);
-            e.angular_velocity = r(e.angular_velocity, 1e6);
-            e.angular_acceleration = r(e.angular_acceleration, 1e5);
+            e.ax = r(e.ax, 1e3);
+            e.ay = r(e.ay, 1e3);
+            e.steering_angle = r(e.steering_angle, 1e5);
+            e.steering_rate = r(e.steering_rate, 1e4);
+            e.angular_velocity = r(e.angular_velocity, 1e5);
+            e.angular_acceleration = r(e.angular_acceleration, 1e3);
             e
         })
         .collect();
     let mut tracks: BTreeMap<u32, AgentTrack> = BTreeMap::new();
     for (k, f) in frames.iter().enumerate() {
-        let c = EGO.center_pose(f.ego.pose).point();
+        let cp = EGO.center_pose(f.ego.pose);
+        let c = cp.point() + cp.direction() * SENSOR_AHEAD;
         for b in &f.bodies {
             if b.pose.point().distance(c) > SENSOR_RANGE {
                 continue;
@@ -105,11 +111,11 @@ pub fn to_scenario(
                 states: vec![None; n],
             });
             t.states[k] = Some(AgentState {
-                x: r(b.pose.x, 1e3),
-                y: r(b.pose.y, 1e3),
-                heading: r(soe_scenario::wrap_angle(b.pose.heading), 1e4),
-                vx: r(b.vel.x, 1e3),
-                vy: r(b.vel.y, 1e3),
+                x: r(b.pose.x, 1e2),
+                y: r(b.pose.y, 1e2),
+                heading: r(soe_scenario::wrap_angle(b.pose.heading), 1e3),
+                vx: r(b.vel.x, 1e2),
+                vy: r(b.vel.y, 1e2),
             });
         }
     }

@@ -149,7 +149,7 @@ pub fn starting_straight_traffic_light_intersection_traversal(
             style,
             &|_, _, _, _| {},
         )?;
-        Ok(Setup { world: sc.world, condition: Box::new(straight_ok), min_t0: MIN_T0, max_t0: 400 })
+        Ok(Setup::new(sc.world, straight_ok, MIN_T0, 400))
     })
 }
 
@@ -197,7 +197,7 @@ pub fn starting_left_turn(rng: &mut Rng, p: &FamilyParams) -> Result<Scenario, S
             style,
             &oncoming_traffic,
         )?;
-        Ok(Setup { world: sc.world, condition: Box::new(left_ok), min_t0: MIN_T0, max_t0: 400 })
+        Ok(Setup::new(sc.world, left_ok, MIN_T0, 400))
     })
 }
 
@@ -227,7 +227,7 @@ pub fn starting_right_turn(rng: &mut Rng, p: &FamilyParams) -> Result<Scenario, 
             style,
             &|_, _, _, _| {},
         )?;
-        Ok(Setup { world: sc.world, condition: Box::new(right_ok), min_t0: MIN_T0, max_t0: 400 })
+        Ok(Setup::new(sc.world, right_ok, MIN_T0, 400))
     })
 }
 
@@ -271,11 +271,6 @@ pub fn stationary_in_traffic(rng: &mut Rng, p: &FamilyParams) -> Result<Scenario
             t.initial_extra_gap = Some(rng.range(2.0, 8.0) / p.shift.density_scale);
         };
         let sc = scene(rng, p, &o, "synth_queue", &pick, (110.0, 160.0), green_at, style, &queue)?;
-        Ok(Setup {
-            world: sc.world,
-            condition: Box::new(stationary_ok),
-            min_t0: MIN_T0,
-            max_t0: 450,
-        })
+        Ok(Setup::new(sc.world, stationary_ok, MIN_T0, 450))
     })
 }

@@ -51,6 +51,18 @@ pub(crate) struct Setup {
     pub max_t0: usize,
 }
 
+impl Setup {
+    /// A setup without a t0 hook.
+    pub fn new(
+        world: World,
+        condition: impl Fn(&World) -> bool + 'static,
+        min_t0: usize,
+        max_t0: usize,
+    ) -> Self {
+        Self { world, condition: Box::new(condition), min_t0, max_t0 }
+    }
+}
+
 /// Earliest t0: 3 s of warm-up, then the 2.1 s of history.
 pub(crate) const MIN_T0: usize = 30 + soe_scenario::builder::HISTORY_STEPS;
 

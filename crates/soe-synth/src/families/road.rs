@@ -155,10 +155,21 @@ fn place_pack(
             driver.headway = rng.range(0.55, 0.9);
             driver.s0 = rng.range(1.5, 2.5);
             driver.v_cap = v_pack * rng.range(0.99, 1.03);
-            // In the ego's lane, just outside the gaps the ego and its follower keep.
-            let own = 1.6 * f64::from(k.signum()) + f64::from(k) * 0.12 * spacing;
-            let jitter = if j == ego_lane { own } else { rng.range(-1.5, 1.5) };
-            let s = sc.s_ego + EGO.rear_axle_to_center() + f64::from(k) * spacing + jitter;
+            let ahead_of_ego = j == ego_lane && k > 0;
+            let s = if ahead_of_ego {
+                // The ego's lane ahead keeps the gaps of soe-sim's reactive IDM agents (1 m +
+                // 1.5 s): tighter leads brake to open them in CLS-R, and the non-reacting log
+                // ego runs into them (log replay scored 0 here when the pack was 0.55-0.9 s).
+                driver.headway = rng.range(1.6, 1.9);
+                driver.s0 = rng.range(2.0, 3.0);
+                let pitch = 1.0 + 1.6 * v + 5.5 + rng.range(0.5, 2.0);
+                sc.s_ego + EGO.rear_axle_to_center() + 3.0 + f64::from(k) * pitch
+            } else {
+                // Beside and behind the ego, dense; in its lane just outside the follower's gap.
+                let own = 1.6 * f64::from(k.signum()) + f64::from(k) * 0.12 * spacing;
+                let jitter = if j == ego_lane { own } else { rng.range(-1.5, 1.5) };
+                sc.s_ego + EGO.rear_axle_to_center() + f64::from(k) * spacing + jitter
+            };
             let _ = try_add(&mut sc.world, kind, dims, route.clone(), s, v, driver, 0.8);
         }
     }
@@ -199,12 +210,7 @@ pub fn following_lane_with_lead(rng: &mut Rng, p: &FamilyParams) -> Result<Scena
         let cap = rng.range(4.6, 6.5);
         let ahead = rng.range(12.0, 25.0);
         place_lead(&mut sc, rng, Kind::Car, ahead, cap, cap, Script::None)?;
-        Ok(Setup {
-            world: sc.world,
-            condition: Box::new(following_ok),
-            min_t0: MIN_T0,
-            max_t0: 350,
-        })
+        Ok(Setup::new(sc.world, following_ok, MIN_T0, 350))
     })
 }
 
@@ -225,12 +231,7 @@ pub fn behind_long_vehicle(rng: &mut Rng, p: &FamilyParams) -> Result<Scenario, 
         let cap = rng.range(5.5, 8.5);
         let ahead = rng.range(15.0, 30.0);
         place_lead(&mut sc, rng, Kind::Long, ahead, cap, cap, Script::None)?;
-        Ok(Setup {
-            world: sc.world,
-            condition: Box::new(long_vehicle_ok),
-            min_t0: MIN_T0,
-            max_t0: 350,
-        })
+        Ok(Setup::new(sc.world, long_vehicle_ok, MIN_T0, 350))
     })
 }
 
@@ -258,7 +259,7 @@ pub fn stopping_with_lead(rng: &mut Rng, p: &FamilyParams) -> Result<Scenario, S
         };
         let ahead = rng.range(10.0, 20.0);
         place_lead(&mut sc, rng, Kind::Car, ahead, cap, cap, halt)?;
-        Ok(Setup { world: sc.world, condition: Box::new(stopping_ok), min_t0: MIN_T0, max_t0: 350 })
+        Ok(Setup::new(sc.world, stopping_ok, MIN_T0, 350))
     })
 }
 
@@ -279,12 +280,7 @@ pub fn low_magnitude_speed(rng: &mut Rng, p: &FamilyParams) -> Result<Scenario, 
         let kind = if rng.chance(0.3) { Kind::Long } else { Kind::Car };
         let ahead = rng.range(25.0, 45.0);
         place_lead(&mut sc, rng, kind, ahead, 0.8, 15.0, crawl)?;
-        Ok(Setup {
-            world: sc.world,
-            condition: Box::new(low_speed_ok),
-            min_t0: MIN_T0,
-            max_t0: 300,
-        })
+        Ok(Setup::new(sc.world, low_speed_ok, MIN_T0, 300))
     })
 }
 
@@ -313,12 +309,7 @@ pub fn high_magnitude_speed(rng: &mut Rng, p: &FamilyParams) -> Result<Scenario,
             (0.05, 0.18),
             &none,
         )?;
-        Ok(Setup {
-            world: sc.world,
-            condition: Box::new(high_speed_ok),
-            min_t0: MIN_T0,
-            max_t0: 300,
-        })
+        Ok(Setup::new(sc.world, high_speed_ok, MIN_T0, 300))
     })
 }
 
@@ -355,7 +346,7 @@ pub fn high_lateral_acceleration(rng: &mut Rng, p: &FamilyParams) -> Result<Scen
             (0.03, 0.1),
             &none,
         )?;
-        Ok(Setup { world: sc.world, condition: Box::new(lateral_ok), min_t0: MIN_T0, max_t0: 350 })
+        Ok(Setup::new(sc.world, lateral_ok, MIN_T0, 350))
     })
 }
 
@@ -400,12 +391,7 @@ pub fn changing_lane(rng: &mut Rng, p: &FamilyParams) -> Result<Scenario, SynthE
         }
         sc.world.ego.expert.lane_change =
             Some(LaneChangeRequest { left, earliest_t: rng.range(4.0, 9.0) });
-        Ok(Setup {
-            world: sc.world,
-            condition: Box::new(lane_change_ok),
-            min_t0: MIN_T0,
-            max_t0: 350,
-        })
+        Ok(Setup::new(sc.world, lane_change_ok, MIN_T0, 350))
     })
 }
 
@@ -429,8 +415,8 @@ pub fn near_multiple_vehicles(rng: &mut Rng, p: &FamilyParams) -> Result<Scenari
         let middle =
             |rng: &mut Rng, _: &RoadSpec, n: usize| 1 + rng.index(n.saturating_sub(2).max(1));
         let mut style = style;
-        style.headway = rng.range(0.55, 0.75);
-        style.min_gap = rng.range(2.6, 3.0);
+        style.headway = rng.range(1.0, 1.4);
+        style.min_gap = rng.range(2.8, 3.4);
         let packed = |rng: &mut Rng, t: &mut TrafficSpec| {
             t.initial_extra_gap = Some(rng.range(0.5, 2.0) / p.shift.density_scale);
             t.tight = Some(((0.55, 0.95), (1.5, 2.5)));
@@ -450,12 +436,7 @@ pub fn near_multiple_vehicles(rng: &mut Rng, p: &FamilyParams) -> Result<Scenari
         sc.world.ego.state.vx = v_pack;
         let spacing = rng.range(10.0, 11.5);
         place_pack(&mut sc, rng, ego_lane, spacing, v_pack, v_pack)?;
-        Ok(Setup {
-            world: sc.world,
-            condition: Box::new(near_many_ok),
-            min_t0: MIN_T0,
-            max_t0: 400,
-        })
+        Ok(Setup::new(sc.world, near_many_ok, MIN_T0, 400))
     })
 }
 
@@ -477,7 +458,7 @@ pub fn traversing_pickup_dropoff(rng: &mut Rng, p: &FamilyParams) -> Result<Scen
             t.strollers += 4;
         };
         let sc = road_scene(rng, p, &o, "synth_pudo", kerb, style, 7.0, 60.0, (0.06, 0.2), &busy)?;
-        Ok(Setup { world: sc.world, condition: Box::new(pudo_ok), min_t0: MIN_T0, max_t0: 400 })
+        Ok(Setup::new(sc.world, pudo_ok, MIN_T0, 400))
     })
 }
 
@@ -521,7 +502,7 @@ pub fn waiting_for_pedestrian_to_cross(
             ped.wait_for_ego = Some(rng.range(15.0, 28.0));
             ped.speed = rng.range(0.6, 0.95);
         }
-        Ok(Setup { world: sc.world, condition: Box::new(ped_ok), min_t0: MIN_T0, max_t0: 400 })
+        Ok(Setup::new(sc.world, ped_ok, MIN_T0, 400))
     })
 }
 
