@@ -46,6 +46,7 @@ fn derivative(v: &[f64], t_us: &[i64]) -> Vec<f64> {
 }
 
 /// Map-frame velocities of a position series by central differences.
+#[cfg_attr(not(feature = "av2"), allow(dead_code))]
 pub(crate) fn velocities(p: &[Point], t_us: &[i64]) -> Vec<Point> {
     let xs: Vec<f64> = p.iter().map(|q| q.x).collect();
     let ys: Vec<f64> = p.iter().map(|q| q.y).collect();

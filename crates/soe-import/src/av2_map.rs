@@ -64,7 +64,7 @@ pub(crate) fn json_error(file: &Path, e: serde_json::Error) -> ImportError {
     let msg = e.to_string();
     match e.classify() {
         serde_json::error::Category::Data if msg.starts_with("missing field") => {
-            ImportError::Missing { file: file.to_path_buf(), what: "key", name: format!("{msg}") }
+            ImportError::Missing { file: file.to_path_buf(), what: "key", name: msg }
         }
         serde_json::error::Category::Data => ImportError::WrongType {
             file: file.to_path_buf(),

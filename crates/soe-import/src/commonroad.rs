@@ -6,7 +6,7 @@
 //! time step, the one that travels farthest (ties: the lowest id). It leaves the agent list.
 //! Obstacle positions are shape centres; the ego is converted to the Pacifica's rear axle.
 
-use crate::assemble::{RawLog, assemble, ego_from_centre, velocities};
+use crate::assemble::{RawLog, assemble, ego_from_centre};
 use crate::error::ImportError;
 use crate::mapbuild::{RawLane, RawMap, build_map};
 use roxmltree::{Document, Node};
@@ -193,8 +193,7 @@ pub fn import_commonroad(file: &Path) -> Result<Scenario, ImportError> {
     }
     let steps =
         obstacles.iter().flat_map(|(_, o)| o.states.iter().map(|s| s.0)).max().unwrap_or(0) + 1;
-    if steps < 2
-        || steps > 100_000
+    if !(2..=100_000).contains(&steps)
         || obstacles.iter().any(|(_, o)| o.states.iter().any(|s| s.0 < 0))
     {
         return Err(ImportError::content(
@@ -268,7 +267,6 @@ pub fn import_commonroad(file: &Path) -> Result<Scenario, ImportError> {
             states,
         });
     }
-    let _ = velocities; // positions carry the recorded speeds; differences are not needed here
     let map = read_map(&c, root, n, &name)?;
     let built = build_map(file, map)?;
     let raw = RawLog {

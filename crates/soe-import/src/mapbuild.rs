@@ -201,12 +201,13 @@ pub(crate) fn build_map(file: &Path, raw: RawMap) -> Result<BuiltMap, ImportErro
     }
     // Roadblocks: one per group of same-direction neighbours, numbered from 1.
     let mut group_of: BTreeMap<usize, u32> = BTreeMap::new();
-    let mut rb_of = vec![0u32; lanes.len()];
-    for i in 0..lanes.len() {
-        let r = uf.find(i);
-        let next = group_of.len() as u32 + 1;
-        rb_of[i] = *group_of.entry(r).or_insert(next);
-    }
+    let rb_of: Vec<u32> = (0..lanes.len())
+        .map(|i| {
+            let r = uf.find(i);
+            let next = group_of.len() as u32 + 1;
+            *group_of.entry(r).or_insert(next)
+        })
+        .collect();
     let mut roadblocks: BTreeMap<u32, Roadblock> = BTreeMap::new();
     for (i, l) in lanes.iter().enumerate() {
         let rb = roadblocks.entry(rb_of[i]).or_insert_with(|| Roadblock {

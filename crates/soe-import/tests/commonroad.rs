@@ -1,4 +1,5 @@
 //! The two CommonRoad (NGSIM) scenarios in shared/data/real.
+#![allow(clippy::unwrap_used, clippy::expect_used)] // test helpers outside #[test] fns
 mod common;
 use soe_scenario::AgentMode;
 
@@ -57,4 +58,28 @@ fn rule_based_planners_run_both_modes() {
             }
         }
     }
+}
+
+/// The Peachtree log replay fails nuPlan's comfort term (longitudinal acceleration bound
+/// 2.40 m/s^2): the raw file itself records +3.41 m/s^2 for the chosen ego (obstacle 569).
+#[test]
+fn peach_comfort_shortfall_is_in_the_raw_log() {
+    let text = std::fs::read_to_string(common::real("commonroad").join(FILES[1])).unwrap();
+    let doc = roxmltree::Document::parse(&text).unwrap();
+    let ego = doc
+        .descendants()
+        .find(|n| n.has_tag_name("dynamicObstacle") && n.attribute("id") == Some("569"))
+        .unwrap();
+    let max_acc = ego
+        .descendants()
+        .filter(|n| n.has_tag_name("acceleration"))
+        .filter_map(|n| {
+            n.children().find(|c| c.has_tag_name("exact"))?.text()?.trim().parse::<f64>().ok()
+        })
+        .fold(f64::NEG_INFINITY, f64::max);
+    assert!(max_acc > 2.40, "recorded max acceleration {max_acc}");
+    let s = import(FILES[1]);
+    assert!(!s.agents.iter().any(|a| a.id == 569), "the ego left the agent list");
+    let sc = common::run(&s, "log", AgentMode::NonReactive);
+    assert_eq!(sc.ego_is_comfortable, 0.0);
 }

@@ -1,5 +1,5 @@
 //! Shared helpers: the real data folder (fail loudly when missing) and the closed-loop checks.
-#![allow(dead_code)]
+#![allow(dead_code, clippy::unwrap_used, clippy::expect_used)] // helpers outside #[test] fns
 
 use soe_metrics::{MetricConfig, ScenarioScore, score_batch};
 use soe_scenario::{AgentMode, MapIndex, Scenario};
