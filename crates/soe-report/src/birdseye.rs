@@ -5,6 +5,8 @@
 //! People find bugs by looking, so the palette keeps every layer distinguishable in print.
 
 use crate::ReportError;
+use crate::clip::{Rect, clip_polygon, clip_polyline};
+use crate::glyphs;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use soe_scenario::geometry::{Point, Pose, box_corners};
@@ -76,20 +78,110 @@ struct View {
 }
 
 impl View {
-    fn px(&self, p: Point) -> (i32, i32) {
+    fn px_f(&self, p: Point) -> (f64, f64) {
         let x = (p.x - self.center.x) * self.px_per_m + self.w / 2.0;
         let y = self.h / 2.0 - (p.y - self.center.y) * self.px_per_m;
-        (x.round().clamp(-1e6, 1e6) as i32, y.round().clamp(-1e6, 1e6) as i32)
+        (x, y)
     }
-    fn pts(&self, pts: &[Point]) -> Vec<(i32, i32)> {
-        pts.iter().map(|p| self.px(*p)).collect()
+    /// The image rectangle with a little slack, so strokes end outside the edge.
+    fn rect(&self) -> Rect {
+        Rect { x0: -3.0, y0: -3.0, x1: self.w + 3.0, y1: self.h + 3.0 }
     }
-    fn visible(&self, pts: &[Point]) -> bool {
-        let half = Point::new(self.w, self.h) / (2.0 * self.px_per_m) + Point::splat(5.0);
-        pts.iter().any(|p| {
-            (p.x - self.center.x).abs() < half.x * 3.0 && (p.y - self.center.y).abs() < half.y * 3.0
-        })
+    /// A polygon clipped to the image, in pixels (None when nothing of it shows).
+    fn poly(&self, pts: &[Point]) -> Option<Vec<(i32, i32)>> {
+        let f: Vec<(f64, f64)> = pts.iter().map(|p| self.px_f(*p)).collect();
+        let c = clip_polygon(&f, &self.rect());
+        (c.len() >= 3)
+            .then(|| c.iter().map(|&(x, y)| (x.round() as i32, y.round() as i32)).collect())
     }
+    /// The visible runs of a polyline, in pixels.
+    fn lines(&self, pts: &[Point]) -> Vec<Vec<(i32, i32)>> {
+        let f: Vec<(f64, f64)> = pts.iter().map(|p| self.px_f(*p)).collect();
+        clip_polyline(&f, &self.rect())
+            .into_iter()
+            .map(|run| run.iter().map(|&(x, y)| (x.round() as i32, y.round() as i32)).collect())
+            .collect()
+    }
+}
+
+fn fill<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    view: &View,
+    pts: &[Point],
+    colour: impl Into<ShapeStyle>,
+) -> Result<(), String> {
+    match view.poly(pts) {
+        Some(px) => area.draw(&Polygon::new(px, colour)).map_err(|e| e.to_string()),
+        None => Ok(()),
+    }
+}
+
+fn stroke<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    view: &View,
+    pts: &[Point],
+    style: ShapeStyle,
+) -> Result<(), String> {
+    for run in view.lines(pts) {
+        area.draw(&PathElement::new(run, style)).map_err(|e| e.to_string())?;
+    }
+    Ok(())
+}
+
+/// The legend, bottom left: what each colour means (lights only where a light shows).
+fn draw_legend<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    opts: &RenderOptions,
+    lights: bool,
+    planned: bool,
+) -> Result<(), String> {
+    let e = |x: DrawingAreaErrorKind<DB::ErrorType>| x.to_string();
+    enum Key {
+        Box(RGBColor),
+        Line(RGBColor, u32),
+    }
+    let mut items = vec![
+        ("EGO", Key::Box(EGO)),
+        ("VEHICLE", Key::Box(agent_colour(AgentType::Vehicle))),
+        ("PEDESTRIAN", Key::Box(agent_colour(AgentType::Pedestrian))),
+        ("BICYCLE", Key::Box(agent_colour(AgentType::Bicycle))),
+        ("ROUTE", Key::Box(ROUTE)),
+        ("EXPERT LOG", Key::Line(EXPERT, 2)),
+    ];
+    if planned {
+        items.push(("PLAN", Key::Line(PLAN, 3)));
+    }
+    if lights {
+        items.push(("GREEN", Key::Line(RGBColor(26, 150, 65), 4)));
+        items.push(("YELLOW", Key::Line(RGBColor(240, 180, 0), 4)));
+        items.push(("RED", Key::Line(RGBColor(215, 25, 28), 4)));
+    }
+    let scale = if opts.width_px >= 600 { 2 } else { 1 };
+    let row = 10 * scale + 4;
+    let width = 28 + glyphs::text_width("PEDESTRIAN", scale) + 12;
+    let height = items.len() as i32 * row + 10;
+    let (x0, y0) = (8, opts.height_px as i32 - height - 8);
+    area.draw(&Rectangle::new([(x0, y0), (x0 + width, y0 + height)], WHITE.mix(0.88).filled()))
+        .map_err(e)?;
+    area.draw(&Rectangle::new([(x0, y0), (x0 + width, y0 + height)], CENTERLINE.stroke_width(1)))
+        .map_err(e)?;
+    for (i, (label, key)) in items.iter().enumerate() {
+        let y = y0 + 6 + i as i32 * row;
+        let mid = y + 7 * scale / 2;
+        match key {
+            Key::Box(c) => area
+                .draw(&Rectangle::new([(x0 + 6, y), (x0 + 22, y + 7 * scale)], c.filled()))
+                .map_err(e)?,
+            Key::Line(c, w) => area
+                .draw(&PathElement::new(vec![(x0 + 5, mid), (x0 + 23, mid)], c.stroke_width(*w)))
+                .map_err(e)?,
+        }
+        for (px, py) in glyphs::text_pixels(label, x0 + 28, y, scale) {
+            area.draw(&Rectangle::new([(px, py), (px + scale, py + scale)], BLACK.filled()))
+                .map_err(e)?;
+        }
+    }
+    Ok(())
 }
 
 /// One frame's dynamic content.
@@ -122,9 +214,7 @@ fn draw_frame<DB: DrawingBackend>(
     area.fill(&BACKGROUND).map_err(e)?;
     let map = &scenario.map;
     for poly in &map.drivable_area {
-        if view.visible(poly) {
-            area.draw(&Polygon::new(view.pts(poly), DRIVABLE.filled())).map_err(e)?;
-        }
+        fill(area, &view, poly, DRIVABLE.filled())?;
     }
     let route: std::collections::HashSet<u32> = scenario.route.roadblocks.iter().copied().collect();
     let lane_polys = map
@@ -136,16 +226,13 @@ fn draw_frame<DB: DrawingBackend>(
         }));
     let mut centerlines = Vec::new();
     for (rb, left, right, center, connector) in lane_polys {
-        if !view.visible(center) {
-            continue;
-        }
         let mut poly = left.clone();
         poly.extend(right.iter().rev());
         let fill = if route.contains(&rb) { ROUTE } else { LANE };
         if connector.is_none() {
-            area.draw(&Polygon::new(view.pts(&poly), fill.filled())).map_err(e)?;
-            area.draw(&PathElement::new(view.pts(left), BOUNDARY.stroke_width(1))).map_err(e)?;
-            area.draw(&PathElement::new(view.pts(right), BOUNDARY.stroke_width(1))).map_err(e)?;
+            self::fill(area, &view, &poly, fill.filled())?;
+            stroke(area, &view, left, BOUNDARY.stroke_width(1))?;
+            stroke(area, &view, right, BOUNDARY.stroke_width(1))?;
         }
         let light = connector
             .and_then(|id| frame.lights.iter().find(|(c, _)| *c == id))
@@ -153,21 +240,19 @@ fn draw_frame<DB: DrawingBackend>(
         centerlines.push((center.clone(), light));
     }
     for cw in &map.crosswalks {
-        if view.visible(&cw.polygon) {
-            area.draw(&Polygon::new(view.pts(&cw.polygon), CROSSWALK.filled())).map_err(e)?;
-            let mut ring = cw.polygon.clone();
-            if let Some(first) = ring.first().copied() {
-                ring.push(first);
-            }
-            area.draw(&PathElement::new(view.pts(&ring), CENTERLINE.stroke_width(1))).map_err(e)?;
+        fill(area, &view, &cw.polygon, CROSSWALK.filled())?;
+        let mut ring = cw.polygon.clone();
+        if let Some(first) = ring.first().copied() {
+            ring.push(first);
         }
+        stroke(area, &view, &ring, CENTERLINE.stroke_width(1))?;
     }
     for (center, light) in &centerlines {
         let style = match light {
             Some(c) => c.stroke_width(3),
             None => CENTERLINE.stroke_width(1),
         };
-        area.draw(&PathElement::new(view.pts(center), style)).map_err(e)?;
+        stroke(area, &view, center, style)?;
     }
     for c in &map.lane_connectors {
         let Some(colour) =
@@ -176,23 +261,18 @@ fn draw_frame<DB: DrawingBackend>(
             continue;
         };
         for sl in map.stop_lines.iter().filter(|s| c.stop_lines.contains(&s.id)) {
-            area.draw(&Polygon::new(view.pts(&sl.polygon), colour.filled())).map_err(e)?;
+            fill(area, &view, &sl.polygon, colour.filled())?;
         }
     }
     if expert_path.len() > 1 {
-        area.draw(&PathElement::new(view.pts(expert_path), EXPERT.mix(0.6).stroke_width(2)))
-            .map_err(e)?;
+        stroke(area, &view, expert_path, EXPERT.mix(0.6).stroke_width(2))?;
     }
     for a in &frame.agents {
         let corners = box_corners(a.pose, a.length, a.width);
-        if !view.visible(&corners) {
-            continue;
-        }
         let colour = agent_colour(a.agent_type);
-        area.draw(&Polygon::new(view.pts(&corners), colour.filled())).map_err(e)?;
+        fill(area, &view, &corners, colour.filled())?;
         let nose = a.pose.forward(a.length / 2.0).point();
-        area.draw(&PathElement::new(view.pts(&[a.pose.point(), nose]), WHITE.stroke_width(2)))
-            .map_err(e)?;
+        stroke(area, &view, &[a.pose.point(), nose], WHITE.stroke_width(2))?;
     }
     if let Some(traj) = frame.step.and_then(|s| s.trajectory.as_ref()) {
         let colour = frame
@@ -200,14 +280,15 @@ fn draw_frame<DB: DrawingBackend>(
             .and_then(|s| s.expert_index)
             .map_or(PLAN, |i| EXPERT_COLOURS[i as usize % EXPERT_COLOURS.len()]);
         let pts: Vec<Point> = traj.points.iter().map(|p| p.pose.point()).collect();
-        area.draw(&PathElement::new(view.pts(&pts), colour.stroke_width(3))).map_err(e)?;
+        stroke(area, &view, &pts, colour.stroke_width(3))?;
     }
     let ego_box = veh.footprint(frame.ego);
-    area.draw(&Polygon::new(view.pts(&ego_box), EGO.filled())).map_err(e)?;
+    fill(area, &view, &ego_box, EGO.filled())?;
     let nose = frame.ego.forward(veh.front_length).point();
-    area.draw(&PathElement::new(view.pts(&[frame.ego.point(), nose]), WHITE.stroke_width(2)))
-        .map_err(e)?;
-    Ok(())
+    stroke(area, &view, &[frame.ego.point(), nose], WHITE.stroke_width(2))?;
+    let lit = frame.lights.iter().any(|(_, s)| light_colour(*s).is_some());
+    let planned = frame.step.is_some_and(|s| s.trajectory.is_some());
+    draw_legend(area, opts, lit, planned)
 }
 
 fn frame_at<'a>(
@@ -336,6 +417,42 @@ mod tests {
             render_png(&s, None, 99.0, &out, &opts).is_err(),
             "a time past the scenario must be refused"
         );
+        std::fs::remove_dir_all(&dir).ok();
+    }
+
+    #[test]
+    fn shapes_far_outside_the_view_leave_no_trace_and_the_legend_shows() {
+        let mut s = builder::straight_road_scenario();
+        let e = s.ego[s.t0_index].pose.point();
+        // A sliver that starts in view and runs kilometres out, and one wholly outside.
+        s.map.drivable_area.push(vec![
+            Point::new(e.x - 20.0, e.y + 30.0),
+            Point::new(e.x + 5e4, e.y + 30.5),
+            Point::new(e.x + 5e4, e.y + 31.0),
+        ]);
+        s.map.drivable_area.push(vec![
+            Point::new(e.x - 9e5, e.y - 9e5),
+            Point::new(e.x - 8e5, e.y - 9e5),
+            Point::new(e.x - 8e5, e.y - 8e5),
+        ]);
+        let dir = std::env::temp_dir().join(format!("soe-render-clip-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let out = dir.join("clip.png");
+        let opts = RenderOptions::default();
+        render_png(&s, None, 0.0, &out, &opts).unwrap();
+        let bg = [BACKGROUND.0, BACKGROUND.1, BACKGROUND.2];
+        // The corners away from the road and the legend stay background.
+        assert_eq!(pixel(&out, 2, 2), bg);
+        assert_eq!(pixel(&out, 797, 2), bg);
+        assert_eq!(pixel(&out, 797, 797), bg);
+        // The sliver shows where it is in view (30 m above the ego centre is 240 px up).
+        let d = [DRIVABLE.0, DRIVABLE.1, DRIVABLE.2];
+        let y = (400.0 - 30.3 * opts.px_per_m).round() as u32;
+        assert!((y - 3..=y + 3).any(|yy| pixel(&out, 600, yy) == d));
+        // The legend, bottom left: its ego key is ego blue.
+        let legend =
+            (8..200).any(|x| (600..792).any(|y| pixel(&out, x, y) == [EGO.0, EGO.1, EGO.2]));
+        assert!(legend, "no legend key in the bottom-left corner");
         std::fs::remove_dir_all(&dir).ok();
     }
 }

@@ -3,6 +3,8 @@
 #![deny(missing_docs)]
 
 pub mod birdseye;
+pub mod clip;
+mod glyphs;
 
 pub use birdseye::{RenderOptions, render_gif, render_png};
 
