@@ -115,7 +115,8 @@ pub fn oncoming(w: &World, d: f64) -> usize {
 /// The left family's t0 test: starting the left turn, moving, with oncoming traffic.
 pub fn left_ok(w: &World) -> bool {
     // Within the recorded sensor range (with a margin), so the log shows them.
-    entering_ok(w, TurnType::Left, 0.5) && oncoming(w, crate::record::SENSOR_RANGE - 8.0) > 0
+    entering_ok(w, TurnType::Left, 0.5)
+        && oncoming(w, crate::record::SENSOR_RANGE + crate::record::SENSOR_AHEAD - 8.0) > 0
 }
 
 /// The right family's t0 test: starting the right turn, moving.
