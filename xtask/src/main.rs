@@ -8,6 +8,7 @@ mod metrics;
 mod pipeline;
 mod render;
 mod sim;
+mod stats;
 mod train;
 
 use anyhow::Result;
@@ -35,8 +36,12 @@ enum Cmd {
     Sim(sim::SimArgs),
     /// nuPlan CLS of SimLogs: per-scenario CSV and a per-type summary.
     Metrics(metrics::MetricsArgs),
-    /// Run the pipeline on a profile (today: scenario generation and the rule-based baselines).
+    /// The train-select-combine pipeline: gen, train m seeds, select, compose, test, experiments.
     Pipeline(pipeline::PipelineArgs),
+    /// lambda, theta and the best pair of any square score matrix (CSV).
+    Stats(stats::StatsArgs),
+    /// Join the outputs of `pipeline --shard i/N` runs into one run folder.
+    Merge(stats::MergeArgs),
     /// Bird's-eye render of a scenario or a SimLog: PNG at one time, GIF of the whole run.
     Render(render::RenderArgs),
     /// Real recorded logs (Argoverse 2, CommonRoad) to soe scenario files.
@@ -64,6 +69,8 @@ fn main() -> Result<()> {
         Cmd::Pipeline(a) => pipeline::run(&a),
         Cmd::Render(a) => render::run(&a),
         Cmd::Import(a) => import::run(&a),
+        Cmd::Stats(a) => stats::run_stats(&a),
+        Cmd::Merge(a) => stats::run_merge(&a),
         Cmd::Bench(a) => bench::run(&a),
         Cmd::Ci => ci::run(),
     }

@@ -64,7 +64,9 @@ impl FailureSets {
         };
         let (ma, mb, ms) = (by_id(a), by_id(b), by_id(soe));
         let names = ["both", "only_a", "only_b", "neither"];
-        let mut sets: Vec<Vec<(String, f64, f64, bool, f64)>> = vec![Vec::new(); 4];
+        // (id, score a, score b, SoE failed, SoE score)
+        type Member = (String, f64, f64, bool, f64);
+        let mut sets: Vec<Vec<Member>> = vec![Vec::new(); 4];
         for (id, (fa, sa)) in &ma {
             let (Some((fb, sb)), Some((fs, ss))) = (mb.get(id), ms.get(id)) else {
                 continue;
