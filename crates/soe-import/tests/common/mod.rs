@@ -20,10 +20,14 @@ pub fn real(sub: &str) -> PathBuf {
 
 /// Simulates one scenario with a planner in a mode and scores it with nuPlan's settings.
 pub fn run(s: &Scenario, planner: &str, mode: AgentMode) -> ScenarioScore {
+    run_with(s, planner, &SimConfig::nuplan(mode))
+}
+
+/// [`run`] under another simulation configuration (e.g. another ego controller).
+pub fn run_with(s: &Scenario, planner: &str, cfg: &SimConfig) -> ScenarioScore {
     let map = MapIndex::new(&s.map);
     let mut p = soe_planners::by_name(planner).expect("planner");
-    let logs =
-        simulate_batch(&[Episode { scenario: s, map: &map }], p.as_mut(), &SimConfig::nuplan(mode));
+    let logs = simulate_batch(&[Episode { scenario: s, map: &map }], p.as_mut(), cfg);
     let items = vec![(&logs[0], s, &map)];
     score_batch(&items, &MetricConfig::nuplan()).remove(0)
 }
