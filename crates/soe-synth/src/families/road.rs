@@ -69,6 +69,8 @@ struct RoadScene {
     world: World,
     lanes: Vec<LaneId>,
     s_ego: f64,
+    /// The road's forward speed limits `(from arc length, m/s)`.
+    limits: Vec<(f64, f64)>,
 }
 
 #[allow(clippy::too_many_arguments)]
@@ -95,7 +97,7 @@ fn road_scene(
     let v = v0.min(spec.limit_at(0.0) * style.speed_factor);
     let plan = SignalPlan { cycle: 60.0, offset: 0.0, groups: vec![] };
     let world = ego_world(smap, plan, &lanes, s_ego, v, style, traffic, rng)?;
-    Ok(RoadScene { world, lanes, s_ego })
+    Ok(RoadScene { world, lanes, s_ego, limits: spec.limits })
 }
 
 /// Places a vehicle in the ego's lane `ahead` metres in front of the ego's rear axle.
@@ -290,13 +292,16 @@ pub fn low_speed_ok(w: &World) -> bool {
     e.vx > 0.4 && e.vx < 1.1 && e.ax.abs() < 0.5
 }
 
-/// `high_magnitude_speed`: faster than 9 m/s with low acceleration.
+/// `high_magnitude_speed`: faster than 9 m/s with low acceleration, 60-200 m before a zone
+/// whose limit is at least 20 km/h lower (the expert slows ahead of it; a follower of the
+/// current lane's limit enters it too fast and brakes hard inside it).
 pub fn high_magnitude_speed(rng: &mut Rng, p: &FamilyParams) -> Result<Scenario, SynthError> {
     attempt(ScenarioType::HighMagnitudeSpeed, rng, p, |rng, p| {
         let style = ExpertStyle::draw(rng);
         let mut o = RoadOpts::plain((1, 3), (13.9, 22.2));
         o.length = 950.0;
         o.merge = rng.chance(0.5);
+        o.slow_zone = Some((240.0, 300.0));
         let sc = road_scene(
             rng,
             p,
@@ -304,12 +309,17 @@ pub fn high_magnitude_speed(rng: &mut Rng, p: &FamilyParams) -> Result<Scenario,
             "synth_fast",
             any_lane,
             style,
-            12.0,
+            30.0,
             120.0,
             (0.05, 0.18),
             &none,
         )?;
-        Ok(Setup::new(sc.world, high_speed_ok, MIN_T0, 300))
+        let drop = sc.limits.get(1).map_or(f64::INFINITY, |l| l.0);
+        let ok = move |w: &World| {
+            let to_zone = drop - w.ego.expert.s_rear_axle;
+            high_speed_ok(w) && (60.0..200.0).contains(&to_zone)
+        };
+        Ok(Setup::new(sc.world, ok, MIN_T0, 300))
     })
 }
 
@@ -445,20 +455,28 @@ pub fn near_many_ok(w: &World) -> bool {
     w.ego.state.vx > 6.3 && vehicles_near(w, 7.7, 0.7) >= 7
 }
 
-/// `traversing_pickup_dropoff`: driving, not stopped, through a pickup/drop-off area.
+/// `traversing_pickup_dropoff`: driving, not stopped, through a pickup/drop-off area, 20-190 m
+/// before a zone of a limit at least 20 km/h lower beyond it.
 pub fn traversing_pickup_dropoff(rng: &mut Rng, p: &FamilyParams) -> Result<Scenario, SynthError> {
     attempt(ScenarioType::TraversingPickupDropoff, rng, p, |rng, p| {
         let style = ExpertStyle::draw(rng);
-        let mut o = RoadOpts::plain((1, 2), (8.3, 13.9));
+        let mut o = RoadOpts::plain((1, 2), (16.7, 19.4));
         o.bay = Some(true);
         o.curvy = Curvy::Straight;
+        // The bay ends by 380 m.
+        o.slow_zone = Some((390.0, 430.0));
         let kerb = |_: &mut Rng, _: &RoadSpec, n: usize| n - 1;
         let busy = |rng: &mut Rng, t: &mut TrafficSpec| {
             t.bay_fill = rng.range(0.5, 0.9);
             t.strollers += 4;
         };
         let sc = road_scene(rng, p, &o, "synth_pudo", kerb, style, 7.0, 60.0, (0.06, 0.2), &busy)?;
-        Ok(Setup::new(sc.world, pudo_ok, MIN_T0, 400))
+        let drop = sc.limits.get(1).map_or(f64::INFINITY, |l| l.0);
+        let ok = move |w: &World| {
+            let to_zone = drop - w.ego.expert.s_rear_axle;
+            pudo_ok(w) && (20.0..190.0).contains(&to_zone)
+        };
+        Ok(Setup::new(sc.world, ok, MIN_T0, 400))
     })
 }
 

@@ -402,6 +402,7 @@ pub fn random_map(rng: &mut Rng, shift: &Shift) -> Result<SynthMap, SynthError> 
                 ])
                 .unwrap_or(&road::Curvy::Gentle),
             limit: (8.3, 22.2),
+            slow_zone: None,
             bay: rng.chance(0.4).then(|| rng.chance(0.5)),
             crosswalk: rng.chance(0.4),
             merge: rng.chance(0.4),

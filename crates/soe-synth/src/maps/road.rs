@@ -128,6 +128,9 @@ pub struct RoadOpts {
     pub crosswalk: bool,
     /// An on-ramp merge.
     pub merge: bool,
+    /// A lower-limit zone from a point drawn in this arc-length range to the end of the road,
+    /// at least 20 km/h below the limit before it (replaces the random second limit).
+    pub slow_zone: Option<(f64, f64)>,
 }
 
 impl RoadOpts {
@@ -142,6 +145,7 @@ impl RoadOpts {
             bay: None,
             crosswalk: false,
             merge: false,
+            slow_zone: None,
         }
     }
 }
@@ -191,6 +195,10 @@ pub fn random_road_spec(rng: &mut Rng, shift: &Shift, o: &RoadOpts, name: &str) 
     if rng.chance(0.3) {
         let other = speed_limit(rng, shift, o.limit.0, o.limit.1);
         limits.push((rng.range(420.0, 520.0), other));
+    }
+    if let Some((lo, hi)) = o.slow_zone {
+        let low = speed_limit(rng, shift, 8.3, base - shift.speed_limit_delta - 5.5);
+        limits = vec![(0.0, base), (rng.range(lo, hi), low)];
     }
     let n_fwd = rng.int(o.fwd.0 as i64, o.fwd.1 as i64) as usize;
     let n_bwd = rng.int(o.bwd.0 as i64, o.bwd.1 as i64) as usize;

@@ -56,6 +56,24 @@ pub fn chain_line(map: &MapIndex, seg: usize, len: f64) -> Vec<Point> {
     pts
 }
 
+/// Distance along the route from the ego's rear axle at log index k to the first route lane
+/// whose speed limit is at least 5 m/s below that of the ego's lane.
+pub fn slower_zone_ahead(s: &Scenario, map: &MapIndex, k: usize) -> Option<f64> {
+    let e = &s.ego[k];
+    let route: Vec<usize> = s.route.lanes.iter().filter_map(|&id| map.seg_idx(id)).collect();
+    let here = route.iter().position(|&i| map.segments[i].contains(e.pose.point()))?;
+    let limit = map.segments[route[here]].speed_limit?;
+    let mut d =
+        map.segments[route[here]].length() - map.segments[route[here]].project(e.pose.point()).s;
+    for &i in &route[here + 1..] {
+        if map.segments[i].speed_limit.is_some_and(|l| l < limit - 5.0) {
+            return Some(d);
+        }
+        d += map.segments[i].length();
+    }
+    None
+}
+
 /// The nearest vehicle ahead in the ego's lane at log index k: (gap from the front bumper
 /// along the lane, lateral offset of its centre, length, speed).
 pub fn lead_in_lane(s: &Scenario, map: &MapIndex, k: usize) -> Option<(f64, f64, f64, f64)> {
@@ -237,7 +255,11 @@ pub fn check_t0(s: &Scenario) -> Result<(), String> {
                         })
                     })
             });
-            ok(v > 0.3 && pudo, format!("v {v} in pudo {pudo}"))
+            let zone = slower_zone_ahead(s, &map, k);
+            ok(
+                v > 0.3 && pudo && zone.is_some_and(|d| d < 200.0),
+                format!("v {v} in pudo {pudo} slower zone at {zone:?}"),
+            )
         }
         ScenarioType::HighLateralAcceleration => {
             let a = lateral_accel(s, k).abs();
@@ -246,7 +268,11 @@ pub fn check_t0(s: &Scenario) -> Result<(), String> {
             ok((1.5..3.0).contains(&a) && on_lane, format!("lateral {a} on lane {on_lane}"))
         }
         ScenarioType::HighMagnitudeSpeed => {
-            ok(v > 9.0 && e.ax.abs() < 1.0, format!("v {v} ax {}", e.ax))
+            let zone = slower_zone_ahead(s, &map, k);
+            ok(
+                v > 9.0 && e.ax.abs() < 1.0 && zone.is_some_and(|d| (50.0..210.0).contains(&d)),
+                format!("v {v} ax {} slower zone at {zone:?}", e.ax),
+            )
         }
         ScenarioType::LowMagnitudeSpeed => {
             ok(v > 0.3 && v < 1.2 && e.ax.abs() < 1.0, format!("v {v} ax {}", e.ax))
