@@ -47,7 +47,27 @@ pub fn train_config(profile: &str, planner: PlannerKind, seed: u64) -> Result<Tr
             c.plantf =
                 PlanTfConfig { dim: 32, layers: 1, heads: 2, modes: 3, ..PlanTfConfig::default() };
         }
-        "default" => {}
+        "default" => {
+            // Sized so that the default pipeline (m = 4, both planners, every epoch scored
+            // closed loop) fits its budget on 2 cores; see README and docs/results.md.
+            c.epochs = 4;
+            c.raster = RasterConfig { size_px: 64, m_per_px: 1.25, history_frames: 1 };
+            c.raster_cnn = RasterCnnConfig {
+                in_channels: c.raster.channels(),
+                widths: [8, 16, 24, 32],
+                head_hidden: 128,
+                future_steps: 16,
+            };
+            c.vector =
+                VectorConfig { max_agents: 12, max_polylines: 24, ..VectorConfig::default() };
+            c.plantf =
+                PlanTfConfig { dim: 48, layers: 2, heads: 4, modes: 4, ..PlanTfConfig::default() };
+            if planner == PlannerKind::Plantf {
+                // Four short epochs: the transformer needs a higher peak rate to leave the
+                // constant-velocity regime (ADE 12.5 m at 1e-3 after 4 epochs).
+                c.optim.lr = 3e-3;
+            }
+        }
         "paper" => {
             c.epochs = 25;
             c.plantf = PlanTfConfig { dim: 128, layers: 4, heads: 8, ..PlanTfConfig::default() };

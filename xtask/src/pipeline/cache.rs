@@ -321,8 +321,12 @@ impl Store {
             seconds: t0.elapsed().as_secs_f64(),
         };
         let p = self.record_path(&key);
-        io::write_atomic(&p, serde_json::to_string(&record)?.as_bytes())
+        let json = serde_json::to_string(&record)?;
+        io::write_atomic(&p, json.as_bytes())
             .with_context(|| format!("{}: cannot write", p.display()))?;
+        // Use what a resumed run would read: serde_json's default float parser can land one
+        // ulp away from the printed value, and results must not depend on which run computed.
+        let record: Record = serde_json::from_str(&json)?;
         let tp = self.timing_path(&key);
         io::write_atomic(&tp, serde_json::to_string(&timing)?.as_bytes())
             .with_context(|| format!("{}: cannot write", tp.display()))?;

@@ -46,7 +46,7 @@ impl PipelineConfig {
     pub fn profile(name: &str) -> Result<Self> {
         let base = Self {
             seeds: 4,
-            select_split: "val".into(),
+            select_split: "train-val".into(),
             select_mode: "nr".into(),
             period: 2,
             curve_seeds: 2,

@@ -41,6 +41,9 @@ pub struct PipelineArgs {
     /// Compute only every N-th work item, starting at i (`i/N`), of the first unfinished stage.
     #[arg(long)]
     pub shard: Option<String>,
+    /// Evaluations run at once (default: the number of cores). Results do not depend on it.
+    #[arg(long)]
+    pub jobs: Option<usize>,
     /// Output root (the run goes to OUT/PROFILE).
     #[arg(long, default_value = "runs")]
     pub out: PathBuf,
@@ -79,6 +82,8 @@ pub struct Ctx {
     pub cfg: PipelineConfig,
     pub store: Store,
     pub shard: Option<Shard>,
+    /// Evaluations run at once.
+    pub jobs: usize,
     splits: BTreeMap<String, SplitData>,
 }
 
@@ -127,19 +132,50 @@ impl Ctx {
             .filter(|&k| out[k].is_none() && self.shard.is_none_or(|s| s.mine(k)))
             .collect();
         if !todo.is_empty() {
-            let b = bar(todo.len(), name.to_string());
             for &k in &todo {
-                let item = &items[k];
-                b.set_message(item.policy.name());
-                self.split(&item.split)?;
-                let data = self.splits.get(&item.split).context("split cache")?;
-                let rec = self.store.evaluate(item, data).with_context(|| {
-                    format!("{name}: {} on {} ({})", item.policy.name(), item.split, item.mode)
-                })?;
-                out[k] = Some(rec);
-                b.inc(1);
+                self.split(&items[k].split)?;
             }
+            let b = bar(todo.len(), name.to_string());
+            // Items are independent and each is deterministic on its own, so they run
+            // `jobs` at a time: one evaluation alone leaves the cores half idle (small tensor
+            // ops, per-step simulation), two keep them busy.
+            let next = std::sync::atomic::AtomicUsize::new(0);
+            let results: std::sync::Mutex<Vec<(usize, Result<Record>)>> = Default::default();
+            let (store, splits) = (&self.store, &self.splits);
+            std::thread::scope(|sc| {
+                for _ in 0..self.jobs.clamp(1, todo.len()) {
+                    sc.spawn(|| {
+                        loop {
+                            let i = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                            let Some(&k) = todo.get(i) else { break };
+                            let item = &items[k];
+                            let rec = splits
+                                .get(&item.split)
+                                .context("split cache")
+                                .and_then(|data| store.evaluate(item, data))
+                                .with_context(|| {
+                                    format!(
+                                        "{name}: {} on {} ({})",
+                                        item.policy.name(),
+                                        item.split,
+                                        item.mode
+                                    )
+                                });
+                            b.inc(1);
+                            if let Ok(mut r) = results.lock() {
+                                r.push((k, rec));
+                            }
+                        }
+                    });
+                }
+            });
             b.finish_and_clear();
+            let mut results =
+                results.into_inner().map_err(|_| anyhow::anyhow!("{name}: a worker panicked"))?;
+            results.sort_by_key(|(k, _)| *k);
+            for (k, rec) in results {
+                out[k] = Some(rec?);
+            }
         }
         if out.iter().any(Option::is_none) {
             return Err(Incomplete(name.to_string()).into());
@@ -330,6 +366,7 @@ pub fn run(a: &PipelineArgs) -> Result<()> {
         cfg,
         store,
         shard,
+        jobs: a.jobs.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get())),
         splits: BTreeMap::new(),
     };
     match run_stages(&mut ctx, &planners, &manifest) {

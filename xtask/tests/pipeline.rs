@@ -1,0 +1,171 @@
+//! End to end: `cargo xtask pipeline --profile tiny` from nothing, killed and resumed, and
+//! sharded over two "machines" then merged: all three give the same results.json bytes.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+fn xtask() -> Command {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_xtask"));
+    c.env("RAYON_NUM_THREADS", "2");
+    c
+}
+
+fn fresh(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("soe-pipeline-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn pipeline(out: &Path, extra: &[&str]) -> String {
+    let o = xtask()
+        .args(["pipeline", "--profile", "tiny", "--out"])
+        .arg(out)
+        .args(extra)
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&o.stdout).into_owned();
+    assert!(o.status.success(), "{text}\n{}", String::from_utf8_lossy(&o.stderr));
+    text
+}
+
+fn count_files(dir: &Path, pred: &dyn Fn(&Path) -> bool) -> usize {
+    let Ok(rd) = std::fs::read_dir(dir) else { return 0 };
+    rd.filter_map(|e| e.ok())
+        .map(|e| {
+            let p = e.path();
+            if p.is_dir() { count_files(&p, pred) } else { usize::from(pred(&p)) }
+        })
+        .sum()
+}
+
+/// Starts the pipeline and SIGKILLs it once `ready` holds (or it ends by itself).
+fn kill_when(out: &Path, ready: &dyn Fn() -> bool) {
+    let mut child = xtask()
+        .args(["pipeline", "--profile", "tiny", "--out"])
+        .arg(out)
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let t0 = Instant::now();
+    while t0.elapsed() < Duration::from_secs(600) {
+        if child.try_wait().unwrap().is_some() {
+            return;
+        }
+        if ready() {
+            child.kill().unwrap(); // SIGKILL on Unix: no destructor, no flush
+            child.wait().unwrap();
+            return;
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    panic!("pipeline did not reach the kill point");
+}
+
+#[test]
+fn tiny_pipeline_resumes_after_sigkill_and_shards_merge_to_the_same_bytes() {
+    // 1. Uninterrupted.
+    let full = fresh("full");
+    let text = pipeline(&full, &[]);
+    let results = std::fs::read(full.join("tiny/results.json")).unwrap();
+    let r: serde_json::Value = serde_json::from_slice(&results).unwrap();
+    assert_eq!(r["schema"], "soe-results");
+    assert_eq!(r["version"], 1);
+    for p in ["raster", "plantf"] {
+        let pr = &r["planners"][p];
+        assert_eq!(pr["models"].as_array().unwrap().len(), 2, "{p}");
+        let m = pr["matrix"].as_array().unwrap();
+        let lambda = pr["stats"]["lambda"].as_f64().unwrap();
+        // lambda recomputed from the stored matrix
+        let cell = |a: usize, b: usize| m[a][b].as_f64().unwrap();
+        let want = (cell(0, 1) + cell(1, 0)) / 2.0 - (cell(0, 0) + cell(1, 1)) / 2.0;
+        assert!((lambda - want).abs() < 1e-12, "{p}: {lambda} vs {want}");
+        assert!(pr["table"].as_array().unwrap().len() >= 3);
+        assert_eq!(pr["runs"][0]["epochs"].as_array().unwrap().len(), 2);
+        assert!(text.contains(pr["chosen"].as_str().unwrap()), "table prints the chosen SoE");
+    }
+    assert_eq!(r["baselines"].as_array().unwrap().len(), 3);
+    assert!(text.contains("Table 1") && text.contains("lambda = "));
+
+    // 2. Killed during training, then during evaluation, then resumed to the end.
+    let res = fresh("resume");
+    let root = res.join("tiny");
+    let epochs = |r: &Path| count_files(&r.join("train"), &|p| p.ends_with("meta.json"));
+    let records = |r: &Path| {
+        count_files(&r.join("eval"), &|p| {
+            p.extension().is_some_and(|e| e == "json") && !p.to_string_lossy().contains("timings")
+        })
+    };
+    kill_when(&res, &|| epochs(&root) >= 1);
+    let after_first = epochs(&root);
+    kill_when(&res, &|| records(&root) >= 5);
+    assert!(epochs(&root) >= after_first, "finished epochs are kept");
+    pipeline(&res, &[]);
+    let resumed = std::fs::read(root.join("results.json")).unwrap();
+    assert!(resumed == results, "resumed results.json differs from the uninterrupted run's");
+    assert_eq!(
+        std::fs::read(root.join("scores.csv")).unwrap(),
+        std::fs::read(full.join("tiny/scores.csv")).unwrap()
+    );
+
+    // 3. Two shards, merged after every round.
+    let a = fresh("shard0");
+    let b = fresh("shard1");
+    let merged = fresh("merged");
+    for round in 0..20 {
+        pipeline(&a, &["--shard", "0/2"]);
+        pipeline(&b, &["--shard", "1/2"]);
+        let o = xtask()
+            .args(["merge", "--into"])
+            .arg(merged.join("tiny"))
+            .arg(a.join("tiny"))
+            .arg(b.join("tiny"))
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        for s in [&a, &b] {
+            let o = xtask()
+                .args(["merge", "--into"])
+                .arg(s.join("tiny"))
+                .arg(merged.join("tiny"))
+                .output()
+                .unwrap();
+            assert!(o.status.success());
+        }
+        if a.join("tiny/results.json").is_file() {
+            assert!(round > 0, "a shard cannot finish alone in the first round");
+            break;
+        }
+    }
+    let sharded = std::fs::read(a.join("tiny/results.json")).expect("sharded run finished");
+    assert!(sharded == results, "sharded results.json differs from the unsharded run's");
+    for d in [full, res, a, b, merged] {
+        let _ = std::fs::remove_dir_all(d);
+    }
+}
+
+#[test]
+fn stats_reads_any_square_matrix_and_names_the_bad_place() {
+    let d = fresh("stats");
+    // The paper's Table 3(b): four checkpoints of one run; its text says lambda = 0.20.
+    let f = d.join("m.csv");
+    std::fs::write(
+        &f,
+        "model,m1,m2,m3,m4\nm1,89.24,90.00,89.23,89.04\nm2,89.82,89.80,89.89,89.47\n\
+         m3,89.31,89.50,89.21,89.70\nm4,89.25,89.38,89.75,89.07\n",
+    )
+    .unwrap();
+    let o = xtask().args(["stats", "--matrix"]).arg(&f).output().unwrap();
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{text}");
+    assert!(text.contains("lambda = +0.1983"), "{text}");
+    assert!(text.contains("best pair: (m1, m2) = 90.0000"), "{text}");
+    std::fs::write(&f, "model,a,b\na,1,2\nb,3,oops\n").unwrap();
+    let o = xtask().args(["stats", "--matrix"]).arg(&f).output().unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success());
+    assert!(err.contains("m.csv") && err.contains("line 3, column 3"), "{err}");
+    let _ = std::fs::remove_dir_all(d);
+}
