@@ -1,3 +1,4 @@
+#![allow(clippy::unwrap_used, clippy::zombie_processes)] // test harness: a failed spawn or kill is a test failure
 //! End to end: `cargo xtask pipeline --profile tiny` from nothing, killed and resumed, and
 //! sharded over two "machines" then merged: all three give the same results.json bytes.
 

@@ -246,7 +246,7 @@ pub fn print_tables(ctx: &Ctx, r: &Results) {
     }
     for (name, pr) in &r.planners {
         for row in &pr.table {
-            line(&format!("{name}"), row);
+            line(name, row);
         }
     }
     for (name, pr) in &r.planners {
