@@ -49,7 +49,9 @@ impl PipelineConfig {
             select_split: "train-val".into(),
             select_mode: "nr".into(),
             period: 2,
-            curve_seeds: 2,
+            // The OL/CL curves in both modes cost 8 evaluations per planner; `--with curves`
+            // (and the paper profile) switch them on.
+            curve_seeds: 0,
             test_splits: vec!["val".into(), "test".into()],
             baselines: vec!["log".into(), "idm".into(), "pdm".into()],
             n_sweep: vec![2, 3, 4, 5, 6],

@@ -151,9 +151,12 @@ pub fn planner_results(ctx: &mut Ctx, p: Learned, runs: &[TrainedRun]) -> Result
     }
     let test_records: Vec<Record> = recs;
 
-    // n sweep
+    // n sweep: the chosen pair under every period, as one stage (items run in parallel)
+    let sweep_items: Vec<Item> =
+        cfg.n_sweep.iter().map(|&n| Item::new(soe(&a, &b, n), sel_split, sel_mode)).collect();
+    let sweep = ctx.stage(&format!("sweep {name}"), &sweep_items)?;
     let mut n_sweep = Vec::new();
-    for &n in &cfg.n_sweep {
+    for (&n, r) in cfg.n_sweep.iter().zip(&sweep) {
         let lambda = if cfg.n_sweep_all_pairs {
             let (mx, _) =
                 matrix_stage(ctx, &format!("sweep {name} n={n}"), &models, sel_split, sel_mode, n)?;
@@ -161,11 +164,7 @@ pub fn planner_results(ctx: &mut Ctx, p: Learned, runs: &[TrainedRun]) -> Result
         } else {
             None
         };
-        let r = ctx.stage(
-            &format!("sweep {name} n={n}"),
-            &[Item::new(soe(&a, &b, n), sel_split, sel_mode)],
-        )?;
-        let score = r[0].mean();
+        let score = r.mean();
         n_sweep.push(SweepRow {
             n,
             score,

@@ -34,7 +34,7 @@ pub struct PipelineArgs {
     /// Replace the profile's pipeline settings with a RON file.
     #[arg(long)]
     pub config: Option<PathBuf>,
-    /// Switch on an experiment the profile leaves off (triples, ablation, robustness,
+    /// Switch on an experiment the profile leaves off (curves, triples, ablation, robustness,
     /// sweep-all-pairs); repeatable.
     #[arg(long = "with")]
     pub with: Vec<String>,
@@ -336,8 +336,10 @@ pub fn run(a: &PipelineArgs) -> Result<()> {
             "ablation" => cfg.same_run_ablation = true,
             "robustness" => cfg.selection_robustness = true,
             "sweep-all-pairs" => cfg.n_sweep_all_pairs = true,
+            "curves" => cfg.curve_seeds = cfg.curve_seeds.max(2),
             other => bail!(
-                "--with {other}: unknown experiment (triples, ablation, robustness, sweep-all-pairs)"
+                "--with {other}: unknown experiment \
+                 (curves, triples, ablation, robustness, sweep-all-pairs)"
             ),
         }
     }
