@@ -1,12 +1,14 @@
-//! soe's report pieces: bird's-eye renders of scenarios and closed-loop runs today; tables,
-//! plots and the HTML report as the pipeline grows.
+//! soe's report: bird's-eye renders of scenarios and closed-loop runs, traces of runs for
+//! animations, SVG plots and the static HTML report of a pipeline run.
 #![deny(missing_docs)]
 
 pub mod birdseye;
 pub mod clip;
 mod glyphs;
+pub mod trace;
 
 pub use birdseye::{RenderOptions, render_gif, render_png};
+pub use trace::{Trace, TraceSet, TraceStep};
 
 /// Errors of writing a render or report.
 #[derive(Debug, thiserror::Error)]
@@ -22,4 +24,20 @@ pub enum ReportError {
     /// The request cannot be rendered (e.g. a time outside the scenario).
     #[error("{0}")]
     Invalid(String),
+    /// Reading or writing a file failed.
+    #[error("{path}: {reason}")]
+    Io {
+        /// The file.
+        path: String,
+        /// What the OS said.
+        reason: String,
+    },
+    /// A file the report reads is malformed.
+    #[error("{path}: cannot parse: {reason}")]
+    Parse {
+        /// The file.
+        path: String,
+        /// What is wrong, with the position where known.
+        reason: String,
+    },
 }
