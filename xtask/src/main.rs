@@ -52,6 +52,12 @@ enum Cmd {
     Ci,
 }
 
+/// Burn's CPU kernels allocate and free tensors at every planning step; glibc's allocator
+/// hands that memory back to the kernel and faults it in again (about a fifth of an evaluation's
+/// time), mimalloc keeps it.
+#[global_allocator]
+static GLOBAL: mimalloc::MiMalloc = mimalloc::MiMalloc;
+
 fn main() -> Result<()> {
     tracing_subscriber::fmt()
         .with_env_filter(

@@ -41,6 +41,37 @@ fn count_files(dir: &Path, pred: &dyn Fn(&Path) -> bool) -> usize {
         .sum()
 }
 
+fn collect(dir: &Path, out: &mut Vec<PathBuf>, pred: &dyn Fn(&Path) -> bool) {
+    let Ok(rd) = std::fs::read_dir(dir) else { return };
+    for e in rd.filter_map(|e| e.ok()) {
+        let p = e.path();
+        if p.is_dir() {
+            collect(&p, out, pred);
+        } else if pred(&p) {
+            out.push(p);
+        }
+    }
+}
+
+/// After a kill, every artefact under its final name is complete: each JSON file parses (a
+/// write goes to a hidden temporary name first and is renamed when whole).
+fn every_visible_file_is_whole(root: &Path) {
+    let mut files = Vec::new();
+    collect(root, &mut files, &|p| {
+        p.extension().is_some_and(|e| e == "json")
+            && !p.file_name().unwrap().to_string_lossy().starts_with('.')
+    });
+    assert!(!files.is_empty());
+    for f in files {
+        let text = std::fs::read_to_string(&f).unwrap();
+        assert!(
+            serde_json::from_str::<serde_json::Value>(&text).is_ok(),
+            "{}: half-written after a kill",
+            f.display()
+        );
+    }
+}
+
 /// Starts the pipeline and SIGKILLs it once `ready` holds (or it ends by itself).
 fn kill_when(out: &Path, ready: &dyn Fn() -> bool) {
     let mut child = xtask()
@@ -90,6 +121,34 @@ fn tiny_pipeline_resumes_after_sigkill_and_shards_merge_to_the_same_bytes() {
     assert_eq!(r["baselines"].as_array().unwrap().len(), 3);
     assert!(text.contains("Table 1") && text.contains("lambda = "));
 
+    // 1b. One thread, one job: the same checkpoints and results, byte for byte.
+    let one = fresh("one-thread");
+    let o = Command::new(env!("CARGO_BIN_EXE_xtask"))
+        .env("RAYON_NUM_THREADS", "1")
+        .args(["pipeline", "--profile", "tiny", "--jobs", "1", "--out"])
+        .arg(&one)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(
+        std::fs::read(one.join("tiny/results.json")).unwrap() == results,
+        "results.json differs between 1 and 2 threads"
+    );
+    let models = |r: &Path| {
+        let mut v = Vec::new();
+        collect(&r.join("train"), &mut v, &|p| p.ends_with("model.bpk"));
+        v.sort();
+        v.iter()
+            .map(|p| (p.strip_prefix(r).unwrap().to_path_buf(), std::fs::read(p).unwrap()))
+            .collect::<Vec<_>>()
+    };
+    let (m1, m2) = (models(&one.join("tiny")), models(&full.join("tiny")));
+    assert!(!m1.is_empty() && m1.len() == m2.len());
+    for ((p1, b1), (p2, b2)) in m1.iter().zip(&m2) {
+        assert_eq!(p1, p2);
+        assert!(b1 == b2, "{}: checkpoint differs between 1 and 2 threads", p1.display());
+    }
+
     // 2. Killed during training, then during evaluation, then resumed to the end.
     let res = fresh("resume");
     let root = res.join("tiny");
@@ -100,9 +159,23 @@ fn tiny_pipeline_resumes_after_sigkill_and_shards_merge_to_the_same_bytes() {
         })
     };
     kill_when(&res, &|| epochs(&root) >= 1);
+    every_visible_file_is_whole(&root);
     let after_first = epochs(&root);
     kill_when(&res, &|| records(&root) >= 5);
+    every_visible_file_is_whole(&root);
     assert!(epochs(&root) >= after_first, "finished epochs are kept");
+    // A half-written temporary file as a kill inside a write leaves one: never read.
+    std::fs::write(root.join("eval/.deadbeef.json.tmp1.0"), b"{\"version\": 1, \"ke").unwrap();
+    // Killed while writing the results: results.json is there, scores.csv not yet.
+    let o = xtask()
+        .env("SOE_CRASH_AT", "results")
+        .args(["pipeline", "--profile", "tiny", "--out"])
+        .arg(&res)
+        .output()
+        .unwrap();
+    assert!(!o.status.success(), "the crash point was not reached");
+    assert!(root.join("results.json").is_file() && !root.join("scores.csv").exists());
+    every_visible_file_is_whole(&root);
     pipeline(&res, &[]);
     let resumed = std::fs::read(root.join("results.json")).unwrap();
     assert!(resumed == results, "resumed results.json differs from the uninterrupted run's");
@@ -142,7 +215,7 @@ fn tiny_pipeline_resumes_after_sigkill_and_shards_merge_to_the_same_bytes() {
     }
     let sharded = std::fs::read(a.join("tiny/results.json")).expect("sharded run finished");
     assert!(sharded == results, "sharded results.json differs from the unsharded run's");
-    for d in [full, res, a, b, merged] {
+    for d in [full, one, res, a, b, merged] {
         let _ = std::fs::remove_dir_all(d);
     }
 }

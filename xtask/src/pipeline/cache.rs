@@ -118,12 +118,22 @@ pub struct Item {
     pub split: String,
     /// `nr` or `r`.
     pub mode: String,
+    /// Also keep the runs' traces (for the report's animations). Not part of the key: traces
+    /// are a by-product of the same simulation.
+    #[serde(default)]
+    pub traces: bool,
 }
 
 impl Item {
     /// A new item.
     pub fn new(policy: Policy, split: &str, mode: AgentMode) -> Self {
-        Self { policy, split: split.to_string(), mode: mode.short().to_string() }
+        Self { policy, split: split.to_string(), mode: mode.short().to_string(), traces: false }
+    }
+
+    /// The same item, keeping its traces.
+    pub fn with_traces(mut self) -> Self {
+        self.traces = true;
+        self
     }
 
     /// The agent mode.
@@ -257,6 +267,11 @@ impl Store {
         self.dir.join(format!("{key}.json"))
     }
 
+    /// The traces of an item evaluated with [`Item::traces`].
+    pub fn trace_path(&self, item: &Item) -> PathBuf {
+        self.dir.join("traces").join(format!("{}.json", item.key(&self.world_hash, self.batch)))
+    }
+
     fn timing_path(&self, key: &str) -> PathBuf {
         self.dir.join("timings").join(format!("{key}.json"))
     }
@@ -266,7 +281,7 @@ impl Store {
     pub fn get(&self, item: &Item) -> Result<Option<Record>> {
         let key = item.key(&self.world_hash, self.batch);
         let p = self.record_path(&key);
-        if !p.is_file() {
+        if !p.is_file() || (item.traces && !self.trace_path(item).is_file()) {
             return Ok(None);
         }
         let text =
@@ -308,6 +323,19 @@ impl Store {
         let triples: Vec<_> =
             logs.iter().zip(&data.scenarios).zip(&data.maps).map(|((l, s), m)| (l, s, m)).collect();
         let scores = soe_metrics::score_batch(&triples, &soe_metrics::MetricConfig::nuplan());
+        if item.traces {
+            // Written before the record, so that a record on disk implies its traces.
+            let name = item.policy.name();
+            let set = soe_report::trace::TraceSet {
+                version: soe_report::trace::TRACE_VERSION,
+                policy: name.clone(),
+                split: item.split.clone(),
+                traces: logs.iter().map(|l| soe_report::trace::Trace::from_log(l, &name)).collect(),
+            };
+            let tp = self.trace_path(item);
+            io::write_atomic(&tp, serde_json::to_string(&set)?.as_bytes())
+                .with_context(|| format!("{}: cannot write", tp.display()))?;
+        }
         let record = Record {
             version: EVAL_VERSION,
             key: key.clone(),

@@ -107,15 +107,34 @@ pub fn planner_results(ctx: &mut Ctx, p: Learned, runs: &[TrainedRun]) -> Result
     if single != best.a && single != best.b {
         rows.push(("single best".into(), Policy::Single(models[single].clone())));
     }
+    // The report animates the chosen pair and its SoE on one held-out split in CL-NR (the
+    // agents of a CL-NR run are the log's, so a trace of the ego and its plans is enough).
+    let trace_split = cfg.test_splits.iter().find(|s| *s == "test").or(cfg.test_splits.first());
+    let roles = ["soe", "a", "b"];
     let mut items = Vec::new();
-    for (_, pol) in &rows {
+    let mut traced = Vec::new();
+    for (k, (_, pol)) in rows.iter().enumerate() {
         for s in &cfg.test_splits {
             for m in MODES {
-                items.push(Item::new(pol.clone(), s, m));
+                let item = Item::new(pol.clone(), s, m);
+                if k < roles.len() && Some(s) == trace_split && m == AgentMode::NonReactive {
+                    traced.push((roles[k], items.len()));
+                    items.push(item.with_traces());
+                } else {
+                    items.push(item);
+                }
             }
         }
     }
     let recs = ctx.stage(&format!("test {name}"), &items)?;
+    for (role, k) in traced {
+        let from = ctx.store.trace_path(&items[k]);
+        let to = ctx.root.join("traces").join(name).join(format!("{role}.json"));
+        let bytes =
+            std::fs::read(&from).with_context(|| format!("{}: cannot read", from.display()))?;
+        soe_scenario::io::write_atomic(&to, &bytes)
+            .with_context(|| format!("{}: cannot write", to.display()))?;
+    }
     let per = cfg.test_splits.len() * MODES.len();
     let mut table = Vec::new();
     for (k, (kind, pol)) in rows.iter().enumerate() {

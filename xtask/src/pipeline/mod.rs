@@ -109,6 +109,15 @@ fn bar(len: usize, prefix: String) -> ProgressBar {
     b
 }
 
+/// Fault injection for the crash-safety test: `SOE_CRASH_AT=<point>` aborts the process there
+/// (no destructors, no flushes), as a power cut or the OOM killer would.
+pub fn crash_point(point: &str) {
+    if std::env::var("SOE_CRASH_AT").is_ok_and(|p| p == point) {
+        eprintln!("SOE_CRASH_AT={point}: aborting");
+        std::process::abort();
+    }
+}
+
 pub fn mode_of(s: &str) -> AgentMode {
     if s == "r" { AgentMode::Reactive } else { AgentMode::NonReactive }
 }
@@ -194,9 +203,10 @@ fn train_stage(ctx: &Ctx, planner: Learned) -> Result<Vec<TrainedRun>> {
     let kind = planner.kind();
     let train_dir = ctx.data.join(Split::Train.name());
     let val_dir = ctx.data.join(Split::TrainVal.name());
-    let mut loaded: Option<(LogData, LogData)> = None;
-    let mut runs = Vec::new();
     let mut waiting = false;
+    // (seed, config, folder) of every run, and those this shard still has to train.
+    let mut plan = Vec::new();
+    let mut todo = Vec::new();
     for seed in 0..ctx.cfg.seeds as u64 {
         let cfg = train_config(&ctx.profile, kind, seed)?;
         // The folder is keyed by the configuration (seed aside), so a changed config trains anew.
@@ -212,47 +222,78 @@ fn train_stage(ctx: &Ctx, planner: Learned) -> Result<Vec<TrainedRun>> {
         if done < cfg.epochs {
             if ctx.shard.is_some_and(|s| !s.mine(seed as usize)) {
                 waiting = true;
-                continue;
+            } else {
+                todo.push(plan.len());
             }
-            if loaded.is_none() {
-                let tr = LogData::new(crate::sim::load_scenarios(&train_dir)?, &cfg.sample);
-                let va = LogData::new(crate::sim::load_scenarios(&val_dir)?, &cfg.sample);
-                loaded = Some((tr, va));
-            }
-            let (tr, va) = loaded.as_ref().context("training data")?;
-            let b = bar(cfg.epochs, format!("train {} seed {seed}", kind.name()));
-            b.set_position(done as u64);
-            soe_models::train(&cfg, tr, va, &run, |r| {
-                b.inc(1);
-                b.suspend(|| {
-                    println!(
-                        "  {} seed {seed} epoch {:>2}: loss {:.3} val {:.3} ADE {:.2} m OLS {:.3} ({:.0} samples/s)",
-                        kind.name(),
-                        r.epoch,
-                        r.train_loss,
-                        r.val_loss,
-                        r.val_ade,
-                        r.val_ols,
-                        r.samples_per_s
-                    )
-                });
-            })
-            .with_context(|| format!("training {} seed {seed} in {}", kind.name(), run.display()))?;
-            b.finish_and_clear();
         }
+        plan.push((seed, cfg, run));
+    }
+    if !todo.is_empty() {
+        let sample = &plan[todo[0]].1.sample;
+        let tr = LogData::new(crate::sim::load_scenarios(&train_dir)?, sample);
+        let va = LogData::new(crate::sim::load_scenarios(&val_dir)?, sample);
+        let epochs: usize = todo.iter().map(|&k| plan[k].1.epochs).sum();
+        let b = bar(epochs, format!("train {}", kind.name()));
+        // Seeds train `jobs` at a time: one run keeps barely more than one core busy (small
+        // tensor ops), and each run is bit-exact whatever else the pool is doing.
+        let next = std::sync::atomic::AtomicUsize::new(0);
+        let failures: std::sync::Mutex<Vec<anyhow::Error>> = Default::default();
+        std::thread::scope(|sc| {
+            for _ in 0..ctx.jobs.clamp(1, todo.len()) {
+                sc.spawn(|| {
+                    loop {
+                        let i = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                        let Some(&k) = todo.get(i) else { break };
+                        let (seed, cfg, run) = &plan[k];
+                        let done = soe_models::train::last_epoch(run).unwrap_or(0);
+                        b.inc(done as u64);
+                        let r = soe_models::train(cfg, &tr, &va, run, |r| {
+                            b.inc(1);
+                            b.suspend(|| {
+                                println!(
+                                    "  {} seed {seed} epoch {:>2}: loss {:.3} val {:.3} ADE {:.2} m OLS {:.3} ({:.0} samples/s)",
+                                    kind.name(),
+                                    r.epoch,
+                                    r.train_loss,
+                                    r.val_loss,
+                                    r.val_ade,
+                                    r.val_ols,
+                                    r.samples_per_s
+                                )
+                            });
+                        })
+                        .with_context(|| {
+                            format!("training {} seed {seed} in {}", kind.name(), run.display())
+                        });
+                        if let (Err(e), Ok(mut f)) = (r, failures.lock()) {
+                            f.push(e);
+                        }
+                    }
+                });
+            }
+        });
+        b.finish_and_clear();
+        let failures =
+            failures.into_inner().map_err(|_| anyhow::anyhow!("training: a worker panicked"))?;
+        if let Some(e) = failures.into_iter().next() {
+            return Err(e);
+        }
+    }
+    if waiting {
+        return Err(Incomplete(format!("train {}", kind.name())).into());
+    }
+    let mut runs = Vec::new();
+    for (seed, cfg, run) in &plan {
         let mut epochs = Vec::new();
         for e in 1..=cfg.epochs {
-            let dir = soe_models::train::epoch_dir(&run, e);
+            let dir = soe_models::train::epoch_dir(run, e);
             let meta = soe_models::train::read_meta(&dir)?;
             epochs.push((
                 Checkpoint::open(&dir, format!("{}-s{seed}e{e}", kind.name()))?,
                 meta.report,
             ));
         }
-        runs.push(TrainedRun { seed, epochs });
-    }
-    if waiting {
-        return Err(Incomplete(format!("train {}", kind.name())).into());
+        runs.push(TrainedRun { seed: *seed, epochs });
     }
     Ok(runs)
 }

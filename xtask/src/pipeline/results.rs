@@ -164,6 +164,7 @@ pub fn write(ctx: &Ctx, r: &Results) -> Result<()> {
     let json = serde_json::to_string_pretty(r)?;
     let p = ctx.root.join("results.json");
     io::write_atomic(&p, json.as_bytes()).with_context(|| format!("{}", p.display()))?;
+    super::crash_point("results");
     let mut w = csv::Writer::from_writer(Vec::new());
     for (name, pr) in &r.planners {
         for rec in &pr.records {
