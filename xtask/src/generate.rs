@@ -58,7 +58,8 @@ pub fn difficulty(cfg: &SynthConfig, out: &std::path::Path) -> Result<String> {
         for mode in [Mode::Nr, Mode::R] {
             let dir =
                 out.join("difficulty").join(format!("{planner}_{}", mode.agent_mode().short()));
-            let (_, scores) = simulate_to(&val, planner, mode, &dir, 64)?;
+            let (_, scores) =
+                simulate_to(crate::sim::Source::Loaded(&val), planner, mode, &dir, 64)?;
             let s = soe_metrics::summarize(&scores);
             let per: BTreeMap<ScenarioType, f64> =
                 s.per_type.iter().map(|(t, g)| (*t, 100.0 * g.score)).collect();

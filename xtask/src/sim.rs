@@ -110,9 +110,28 @@ fn summarize(s: &Scenario, log: &SimLog) -> SummaryRow {
     }
 }
 
+/// Where the scenarios of a simulation come from: already in memory, or files read one
+/// lockstep batch at a time (so that a run of thousands holds one batch).
+#[derive(Debug, Clone, Copy)]
+pub enum Source<'a> {
+    /// Loaded scenarios.
+    Loaded(&'a [Scenario]),
+    /// Scenario files, loaded per batch.
+    Files(&'a [std::path::PathBuf]),
+}
+
+impl Source<'_> {
+    fn len(&self) -> usize {
+        match self {
+            Source::Loaded(s) => s.len(),
+            Source::Files(f) => f.len(),
+        }
+    }
+}
+
 /// Simulates `scenarios` with `planner` and writes SimLogs plus `summary.csv` under `out`.
 pub fn simulate_to(
-    scenarios: &[Scenario],
+    scenarios: Source<'_>,
     planner_name: &str,
     mode: Mode,
     out: &Path,
@@ -124,8 +143,9 @@ pub fn simulate_to(
 }
 
 /// Simulates `scenarios` with any planner and writes SimLogs, `summary.csv` and `scores.csv`.
+/// Each lockstep batch is simulated, written, scored and dropped before the next.
 pub fn simulate_with(
-    scenarios: &[Scenario],
+    scenarios: Source<'_>,
     planner: &mut dyn soe_sim::Planner,
     mode: Mode,
     out: &Path,
@@ -134,10 +154,6 @@ pub fn simulate_with(
     let planner_name = planner.name();
     let planner_name = planner_name.as_str();
     let cfg = SimConfig::nuplan(mode.agent_mode());
-    let maps: Vec<MapIndex> = {
-        use rayon::prelude::*;
-        scenarios.par_iter().map(|s| MapIndex::new(&s.map)).collect()
-    };
     let bar = ProgressBar::new(scenarios.len() as u64);
     bar.set_style(
         ProgressStyle::with_template("{prefix} [{bar:30}] {pos}/{len} {elapsed}")
@@ -145,11 +161,16 @@ pub fn simulate_with(
     );
     bar.set_prefix(format!("sim {planner_name}/{}", mode.agent_mode().short()));
     let mut rows = Vec::new();
-    let mut all_logs = Vec::with_capacity(scenarios.len());
+    let mut scores = Vec::with_capacity(scenarios.len());
     std::fs::create_dir_all(out).with_context(|| format!("{}: cannot create", out.display()))?;
-    for (chunk, maps) in scenarios.chunks(batch.max(1)).zip(maps.chunks(batch.max(1))) {
+    let batch = batch.max(1);
+    let mut run_chunk = |chunk: &[Scenario]| -> Result<()> {
+        let maps: Vec<MapIndex> = {
+            use rayon::prelude::*;
+            chunk.par_iter().map(|s| MapIndex::new(&s.map)).collect()
+        };
         let eps: Vec<Episode<'_>> =
-            chunk.iter().zip(maps).map(|(scenario, map)| Episode { scenario, map }).collect();
+            chunk.iter().zip(&maps).map(|(scenario, map)| Episode { scenario, map }).collect();
         let logs = simulate_batch(&eps, planner, &cfg);
         for (s, log) in chunk.iter().zip(&logs) {
             let file = out.join(format!(
@@ -161,8 +182,25 @@ pub fn simulate_with(
             io::save_simlog(log, &file)?;
             rows.push(summarize(s, log));
         }
-        all_logs.extend(logs);
+        scores.extend(crate::metrics::score_logs(&logs, chunk)?);
         bar.inc(chunk.len() as u64);
+        Ok(())
+    };
+    match scenarios {
+        Source::Loaded(all) => {
+            for chunk in all.chunks(batch) {
+                run_chunk(chunk)?;
+            }
+        }
+        Source::Files(files) => {
+            for chunk in files.chunks(batch) {
+                let loaded = chunk
+                    .iter()
+                    .map(|f| io::load_scenario(f).map_err(anyhow::Error::from))
+                    .collect::<Result<Vec<_>>>()?;
+                run_chunk(&loaded)?;
+            }
+        }
     }
     bar.finish_and_clear();
     let mut w = csv::Writer::from_writer(Vec::new());
@@ -172,14 +210,16 @@ pub fn simulate_with(
     let bytes = w.into_inner().context("csv buffer")?;
     io::write_atomic(&out.join("summary.csv"), &bytes)
         .with_context(|| format!("{}: cannot write summary.csv", out.display()))?;
-    let scores = crate::metrics::score_logs(&all_logs, scenarios)?;
     crate::metrics::write_scores_csv(&scores, &out.join("scores.csv"))?;
     Ok((rows, scores))
 }
 
 pub fn run(a: &SimArgs) -> Result<()> {
-    let scenarios = load_scenarios(&a.scenarios)?;
-    let (rows, scores) = simulate_to(&scenarios, &a.planner, a.mode, &a.out, a.batch)?;
+    let files = io::scenario_files(&a.scenarios)?;
+    if files.is_empty() {
+        bail!("{}: no .ron scenario files", a.scenarios.display());
+    }
+    let (rows, scores) = simulate_to(Source::Files(&files), &a.planner, a.mode, &a.out, a.batch)?;
     let failed = rows.iter().filter(|r| r.failed).count();
     println!(
         "{} scenarios simulated with {} ({:?}); {} failed; SimLogs and summary.csv in {}",
@@ -192,10 +232,6 @@ pub fn run(a: &SimArgs) -> Result<()> {
     for r in rows.iter().filter(|r| r.failed) {
         println!("  FAILED {}: {}", r.scenario, r.failure);
     }
-    crate::metrics::print_summary(
-        &format!("CLS-{} of {}", a.mode.agent_mode().short().to_uppercase(), a.planner),
-        &soe_metrics::summarize(&scores),
-    );
     crate::metrics::print_summary(
         &format!("CLS-{} of {}", a.mode.agent_mode().short().to_uppercase(), a.planner),
         &soe_metrics::summarize(&scores),

@@ -205,9 +205,18 @@ pub fn run_eval(a: &EvalArgs) -> Result<()> {
     let scores = match a.planner.strip_prefix("ckpt:") {
         Some(p) => {
             let mut planner = LearnedPlanner::load(Path::new(p), name.clone())?;
-            crate::sim::simulate_with(&scenarios, &mut planner, a.mode, &out, 64)?.1
+            crate::sim::simulate_with(
+                crate::sim::Source::Loaded(&scenarios),
+                &mut planner,
+                a.mode,
+                &out,
+                64,
+            )?
+            .1
         }
-        None => simulate_to(&scenarios, &a.planner, a.mode, &out, 64)?.1,
+        None => {
+            simulate_to(crate::sim::Source::Loaded(&scenarios), &a.planner, a.mode, &out, 64)?.1
+        }
     };
     crate::metrics::print_summary(
         &format!(

@@ -232,13 +232,14 @@ impl PlanTf {
         agents = Tensor::cat(vec![ego, agents.narrow(1, 1, a - 1)], 1);
         // Map: PointNet over points, max-pooled, twice; attribute embeddings.
         let [_, m, p, mc] = x.map_points.dims();
-        let valid = x.map_point_valid.clone().reshape([b, m, p, 1]).repeat_dim(3, 2 * d);
+        // The padding mask stays [B, M, P, 1]: mask_fill broadcasts it over the channels
+        // (repeating it to [B, M, P, 2d] cost a seventh of a closed-loop step).
+        let pad_point = x.map_point_valid.reshape([b, m, p, 1]).bool_not();
         let f1 =
             self.point_mlp.forward(x.map_points.reshape([b * m * p, mc])).reshape([b, m, p, 2 * d]);
-        let f1 = f1.mask_fill(valid.clone().bool_not(), 0.0);
+        let f1 = f1.mask_fill(pad_point.clone(), 0.0);
         let f2 = self.point_mlp2_of(f1, [b, m, p], d);
-        let valid_d = x.map_point_valid.reshape([b, m, p, 1]).repeat_dim(3, d);
-        let poly = f2.mask_fill(valid_d.bool_not(), 0.0).max_dim(2).reshape([b, m, d]);
+        let poly = f2.mask_fill(pad_point, 0.0).max_dim(2).reshape([b, m, d]);
         let speed = self.speed_mlp.forward(x.map_speed) * x.map_has_speed.clone()
             + self.speed_unknown.forward(Tensor::<2, Int>::zeros([b, m], &device))
                 * (x.map_has_speed.neg() + 1.0);

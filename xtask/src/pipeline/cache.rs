@@ -234,21 +234,70 @@ impl Planner for Timed {
     }
 }
 
-/// A loaded split: scenarios and map indexes.
+/// Splits whose files add up to at most this many bytes stay in memory between evaluations
+/// (parsing them again for every item would cost more than simulating the smaller ones);
+/// larger splits are read from disk a lockstep batch at a time, so that memory stays flat.
+pub const RESIDENT_SPLIT_BYTES: u64 = 512 << 20;
+
+/// A split: its scenario files, and the scenarios with their map indexes when it is small
+/// enough to keep (see [`RESIDENT_SPLIT_BYTES`]).
 pub struct SplitData {
-    /// Scenarios in file order.
-    pub scenarios: Vec<Scenario>,
-    /// Their map indexes.
-    pub maps: Vec<MapIndex>,
+    /// Scenario files in order.
+    pub files: Vec<PathBuf>,
+    resident: Option<(Vec<Scenario>, Vec<MapIndex>)>,
+}
+
+fn load_chunk(files: &[PathBuf]) -> Result<(Vec<Scenario>, Vec<MapIndex>)> {
+    use rayon::prelude::*;
+    let scenarios = files
+        .par_iter()
+        .map(|f| io::load_scenario(f).map_err(anyhow::Error::from))
+        .collect::<Result<Vec<_>>>()?;
+    let maps = scenarios.par_iter().map(|s| MapIndex::new(&s.map)).collect();
+    Ok((scenarios, maps))
 }
 
 impl SplitData {
-    /// Loads a split folder.
-    pub fn load(dir: &Path) -> Result<Self> {
-        use rayon::prelude::*;
-        let scenarios = crate::sim::load_scenarios(dir)?;
-        let maps = scenarios.par_iter().map(|s| MapIndex::new(&s.map)).collect();
-        Ok(Self { scenarios, maps })
+    /// Opens a split folder, loading it whole when it is at most `resident_bytes` of files.
+    pub fn load(dir: &Path, resident_bytes: u64) -> Result<Self> {
+        let files = io::scenario_files(dir)?;
+        if files.is_empty() {
+            bail!("{}: no .ron scenario files", dir.display());
+        }
+        let mut bytes = 0u64;
+        for f in &files {
+            bytes += std::fs::metadata(f).with_context(|| format!("{}", f.display()))?.len();
+        }
+        let resident = if bytes <= resident_bytes { Some(load_chunk(&files)?) } else { None };
+        Ok(Self { files, resident })
+    }
+
+    /// Number of scenarios.
+    pub fn len(&self) -> usize {
+        self.files.len()
+    }
+
+    /// Calls `f` on each run of up to `batch` scenarios in file order.
+    fn for_chunks(
+        &self,
+        batch: usize,
+        mut f: impl FnMut(&[Scenario], &[MapIndex]) -> Result<()>,
+    ) -> Result<()> {
+        let batch = batch.max(1);
+        match &self.resident {
+            Some((scenarios, maps)) => {
+                for (s, m) in scenarios.chunks(batch).zip(maps.chunks(batch)) {
+                    f(s, m)?;
+                }
+            }
+            None => {
+                for files in self.files.chunks(batch) {
+                    let (s, m) = load_chunk(files)?;
+                    f(&s, &m)?;
+                }
+            }
+        }
+        Ok(())
     }
 }
 
@@ -312,25 +361,31 @@ impl Store {
         let mut planner =
             Timed { inner: item.policy.build()?, spent: Duration::ZERO, scenario_steps: 0 };
         let cfg = SimConfig::nuplan(item.agent_mode());
-        let mut logs = Vec::with_capacity(data.scenarios.len());
-        for (chunk, maps) in
-            data.scenarios.chunks(self.batch.max(1)).zip(data.maps.chunks(self.batch.max(1)))
-        {
+        let name = item.policy.name();
+        // Each lockstep batch is simulated, scored and reduced to its rows (and traces) before
+        // the next, so an evaluation holds one batch of logs, whatever the split's size.
+        let mut rows = Vec::with_capacity(data.len());
+        let mut traces = Vec::new();
+        data.for_chunks(self.batch, |chunk, maps| {
             let eps: Vec<Episode<'_>> =
                 chunk.iter().zip(maps).map(|(scenario, map)| Episode { scenario, map }).collect();
-            logs.extend(soe_sim::simulate_batch(&eps, &mut planner, &cfg));
-        }
-        let triples: Vec<_> =
-            logs.iter().zip(&data.scenarios).zip(&data.maps).map(|((l, s), m)| (l, s, m)).collect();
-        let scores = soe_metrics::score_batch(&triples, &soe_metrics::MetricConfig::nuplan());
+            let logs = soe_sim::simulate_batch(&eps, &mut planner, &cfg);
+            let triples: Vec<_> =
+                logs.iter().zip(chunk).zip(maps).map(|((l, s), m)| (l, s, m)).collect();
+            let scores = soe_metrics::score_batch(&triples, &soe_metrics::MetricConfig::nuplan());
+            rows.extend(scores.iter().map(ScoreRow::from));
+            if item.traces {
+                traces.extend(logs.iter().map(|l| soe_report::trace::Trace::from_log(l, &name)));
+            }
+            Ok(())
+        })?;
         if item.traces {
             // Written before the record, so that a record on disk implies its traces.
-            let name = item.policy.name();
             let set = soe_report::trace::TraceSet {
                 version: soe_report::trace::TRACE_VERSION,
                 policy: name.clone(),
                 split: item.split.clone(),
-                traces: logs.iter().map(|l| soe_report::trace::Trace::from_log(l, &name)).collect(),
+                traces,
             };
             let tp = self.trace_path(item);
             io::write_atomic(&tp, serde_json::to_string(&set)?.as_bytes())
@@ -339,10 +394,10 @@ impl Store {
         let record = Record {
             version: EVAL_VERSION,
             key: key.clone(),
-            policy: item.policy.name(),
+            policy: name,
             split: item.split.clone(),
             mode: item.mode.clone(),
-            rows: scores.iter().map(ScoreRow::from).collect(),
+            rows,
         };
         let timing = Timing {
             ms_per_step: 1e3 * planner.spent.as_secs_f64() / planner.scenario_steps.max(1) as f64,

@@ -46,6 +46,22 @@ fn overlap(a: &Record, b: &Record) -> f64 {
     if union == 0 { 1.0 } else { fa.intersection(&fb).count() as f64 / union as f64 }
 }
 
+/// Puts `from` at `to` (a hard link: the traces are tens of MB; a copy where links fail),
+/// replacing what is there atomically.
+fn link_or_copy(from: &std::path::Path, to: &std::path::Path) -> Result<()> {
+    let dir = to.parent().context("trace path")?;
+    std::fs::create_dir_all(dir).with_context(|| format!("{}: cannot create", dir.display()))?;
+    let tmp = dir.join(format!(".link.tmp{}", std::process::id()));
+    let _ = std::fs::remove_file(&tmp);
+    if std::fs::hard_link(from, &tmp).is_err() {
+        let bytes =
+            std::fs::read(from).with_context(|| format!("{}: cannot read", from.display()))?;
+        return soe_scenario::io::write_atomic(to, &bytes)
+            .with_context(|| format!("{}: cannot write", to.display()));
+    }
+    std::fs::rename(&tmp, to).with_context(|| format!("{}: cannot write", to.display()))
+}
+
 pub fn planner_results(ctx: &mut Ctx, p: Learned, runs: &[TrainedRun]) -> Result<PlannerResults> {
     let name = p.kind().name();
     let cfg = ctx.cfg.clone();
@@ -130,10 +146,7 @@ pub fn planner_results(ctx: &mut Ctx, p: Learned, runs: &[TrainedRun]) -> Result
     for (role, k) in traced {
         let from = ctx.store.trace_path(&items[k]);
         let to = ctx.root.join("traces").join(name).join(format!("{role}.json"));
-        let bytes =
-            std::fs::read(&from).with_context(|| format!("{}: cannot read", from.display()))?;
-        soe_scenario::io::write_atomic(&to, &bytes)
-            .with_context(|| format!("{}: cannot write", to.display()))?;
+        link_or_copy(&from, &to)?;
     }
     let per = cfg.test_splits.len() * MODES.len();
     let mut table = Vec::new();

@@ -7,6 +7,7 @@
 
 pub mod cache;
 pub mod config;
+mod disk;
 mod experiments;
 pub mod results;
 
@@ -125,7 +126,7 @@ pub fn mode_of(s: &str) -> AgentMode {
 impl Ctx {
     fn split(&mut self, name: &str) -> Result<&SplitData> {
         if !self.splits.contains_key(name) {
-            let d = SplitData::load(&self.data.join(name))?;
+            let d = SplitData::load(&self.data.join(name), cache::RESIDENT_SPLIT_BYTES)?;
             self.splits.insert(name.to_string(), d);
         }
         self.splits.get(name).context("split cache")
@@ -393,6 +394,7 @@ pub fn run(a: &PipelineArgs) -> Result<()> {
     };
     let shard = a.shard.as_deref().map(Shard::parse).transpose()?;
     let root = a.out.join(&a.profile);
+    disk::check(&a.profile, &cfg, planners.len(), &root)?;
     let data = world(&a.profile, &root)?;
     let manifest: serde_json::Value = serde_json::from_str(
         &std::fs::read_to_string(data.join("manifest.json")).context("manifest.json")?,
