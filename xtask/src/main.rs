@@ -7,6 +7,7 @@ mod import;
 mod metrics;
 mod pipeline;
 mod render;
+mod report;
 mod sim;
 mod stats;
 mod train;
@@ -44,6 +45,8 @@ enum Cmd {
     Merge(stats::MergeArgs),
     /// Bird's-eye render of a scenario or a SimLog: PNG at one time, GIF of the whole run.
     Render(render::RenderArgs),
+    /// The static HTML report of a pipeline run: tables, SVG figures, animations.
+    Report(report::ReportArgs),
     /// Real recorded logs (Argoverse 2, CommonRoad) to soe scenario files.
     Import(import::ImportArgs),
     /// Model latency and training throughput, Burn and (--torch) PyTorch side by side.
@@ -74,6 +77,7 @@ fn main() -> Result<()> {
         Cmd::Metrics(a) => metrics::run(&a),
         Cmd::Pipeline(a) => pipeline::run(&a),
         Cmd::Render(a) => render::run(&a),
+        Cmd::Report(a) => report::run(&a),
         Cmd::Import(a) => import::run(&a),
         Cmd::Stats(a) => stats::run_stats(&a),
         Cmd::Merge(a) => stats::run_merge(&a),

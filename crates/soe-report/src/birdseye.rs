@@ -202,6 +202,7 @@ fn draw_frame<DB: DrawingBackend>(
     frame: &Frame<'_>,
     expert_path: &[Point],
     opts: &RenderOptions,
+    legend: bool,
 ) -> Result<(), String> {
     let veh = VehicleParameters::pacifica();
     let view = View {
@@ -288,7 +289,59 @@ fn draw_frame<DB: DrawingBackend>(
     stroke(area, &view, &[frame.ego.point(), nose], WHITE.stroke_width(2))?;
     let lit = frame.lights.iter().any(|(_, s)| light_colour(*s).is_some());
     let planned = frame.step.is_some_and(|s| s.trajectory.is_some());
-    draw_legend(area, opts, lit, planned)
+    if legend { draw_legend(area, opts, lit, planned) } else { Ok(()) }
+}
+
+/// Draws step `iteration` of `log` (its last step when the run ended earlier) into `area`,
+/// `opts` giving the area's size and scale, without the legend: the report's animation
+/// panels are too small for one and the page carries it.
+pub(crate) fn draw_log_step<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    scenario: &Scenario,
+    log: &SimLog,
+    iteration: usize,
+    expert_path: &[Point],
+    opts: &RenderOptions,
+) -> Result<(), String> {
+    let Some(step) = log.steps.get(iteration).or(log.steps.last()) else {
+        return Err(format!("{} has no simulated step", log.scenario_id));
+    };
+    let frame = Frame {
+        ego: step.ego.pose,
+        agents: step.agents.clone(),
+        lights: step.traffic_lights.clone(),
+        step: Some(step),
+    };
+    draw_frame(area, scenario, &frame, expert_path, opts, false)
+}
+
+/// Writes `text` (capitals, '-' and '/') at `(x, y)` in the built-in font.
+pub(crate) fn draw_label<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    text: &str,
+    x: i32,
+    y: i32,
+    scale: i32,
+    colour: RGBColor,
+) -> Result<(), String> {
+    let e = |x: DrawingAreaErrorKind<DB::ErrorType>| x.to_string();
+    let w = glyphs::text_width(text, scale);
+    area.draw(&Rectangle::new(
+        [(x - 3, y - 3), (x + w + 3, y + 7 * scale + 3)],
+        WHITE.mix(0.85).filled(),
+    ))
+    .map_err(e)?;
+    for (px, py) in glyphs::text_pixels(text, x, y, scale) {
+        area.draw(&Rectangle::new([(px, py), (px + scale, py + scale)], colour.filled()))
+            .map_err(e)?;
+    }
+    Ok(())
+}
+
+/// Planned-trajectory colour of expert `i` (SoE), as the renders draw it, for the page's key.
+pub fn expert_colour(i: Option<u8>) -> (u8, u8, u8) {
+    let c = i.map_or(PLAN, |i| EXPERT_COLOURS[i as usize % EXPERT_COLOURS.len()]);
+    (c.0, c.1, c.2)
 }
 
 fn frame_at<'a>(
@@ -327,7 +380,8 @@ fn frame_at<'a>(
     }
 }
 
-fn expert_path(scenario: &Scenario) -> Vec<Point> {
+/// The expert log's path from t0, drawn under every frame.
+pub(crate) fn expert_path(scenario: &Scenario) -> Vec<Point> {
     scenario.ego[scenario.t0_index.min(scenario.ego.len())..]
         .iter()
         .map(|e| e.pose.point())
@@ -348,7 +402,8 @@ pub fn render_png(
     let iteration = (t_s * 10.0).round() as usize;
     let frame = frame_at(scenario, log, iteration)?;
     let area = BitMapBackend::new(out, (opts.width_px, opts.height_px)).into_drawing_area();
-    draw_frame(&area, scenario, &frame, &expert_path(scenario), opts).map_err(draw_err(out))?;
+    draw_frame(&area, scenario, &frame, &expert_path(scenario), opts, true)
+        .map_err(draw_err(out))?;
     area.present().map_err(|e| draw_err(out)(e.to_string()))
 }
 
@@ -369,7 +424,7 @@ pub fn render_gif(
     let path = expert_path(scenario);
     for it in (0..n).step_by(opts.stride.max(1)) {
         let frame = frame_at(scenario, log, it)?;
-        draw_frame(&area, scenario, &frame, &path, opts).map_err(draw_err(out))?;
+        draw_frame(&area, scenario, &frame, &path, opts, true).map_err(draw_err(out))?;
         area.present().map_err(|e| draw_err(out)(e.to_string()))?;
     }
     Ok(())

@@ -2,12 +2,20 @@
 //! animations, SVG plots and the static HTML report of a pipeline run.
 #![deny(missing_docs)]
 
+pub mod anim;
 pub mod birdseye;
+pub mod build;
 pub mod clip;
 mod glyphs;
+pub mod page;
+pub mod plots;
+pub mod results;
+pub mod scenarios;
 pub mod trace;
 
+pub use anim::AnimOptions;
 pub use birdseye::{RenderOptions, render_gif, render_png};
+pub use build::{ReportSummary, write_report};
 pub use trace::{Trace, TraceSet, TraceStep};
 
 /// Errors of writing a render or report.
