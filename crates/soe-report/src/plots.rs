@@ -59,7 +59,7 @@ fn grid_svg(g: &Grid<'_>, what: &str) -> Result<String, ReportError> {
             let small = ("sans-serif", 12).into_font().color(&BLACK);
             root.draw_text(g.title, &big, (8, 6)).map_err(e)?;
             root.draw_text(g.col_title, &small, (left, 26)).map_err(e)?;
-            root.draw_text(g.row_title, &small, (8, 44)).map_err(e)?;
+            root.draw_text(g.row_title, &small, (8, top - 16)).map_err(e)?;
             for (j, c) in g.cols.iter().enumerate() {
                 let x = left + j as i32 * cell_w;
                 let label: String = c.chars().take(11).collect();
@@ -111,8 +111,8 @@ pub fn matrix_heatmap(
     grid_svg(
         &Grid {
             title: &t,
-            row_title: "row: expert a (n-1 of n calls)",
-            col_title: "column: expert b",
+            row_title: "a \u{2193}",
+            col_title: "b \u{2192} (a plans n-1 of every n calls, b one)",
             rows: models,
             cols: models,
             fill: &fill,
