@@ -41,6 +41,46 @@ pub struct Panel<'a> {
     pub default_expert: Option<u8>,
 }
 
+/// A fixed 256-colour palette (a 6 x 6 x 6 cube and 40 greys) and a 15-bit RGB -> index table.
+/// Per-frame colour quantisation (NeuQuant, plotters' GIF path) took three quarters of the
+/// report's time; the renders use few colours, and the nearest cube colour is close enough.
+fn palette() -> &'static (Vec<u8>, Vec<u8>) {
+    static PALETTE: std::sync::OnceLock<(Vec<u8>, Vec<u8>)> = std::sync::OnceLock::new();
+    PALETTE.get_or_init(|| {
+        let mut pal = Vec::with_capacity(768);
+        for r in 0..6u8 {
+            for g in 0..6u8 {
+                for b in 0..6u8 {
+                    pal.extend([r * 51, g * 51, b * 51]);
+                }
+            }
+        }
+        for k in 0..40u32 {
+            let v = (k * 255 / 39) as u8;
+            pal.extend([v, v, v]);
+        }
+        let colours: Vec<[i32; 3]> = pal
+            .chunks_exact(3)
+            .map(|c| [i32::from(c[0]), i32::from(c[1]), i32::from(c[2])])
+            .collect();
+        let lut = (0..1usize << 15)
+            .map(|key| {
+                let q = |shift: usize| ((((key >> shift) & 31) << 3) | 4) as i32;
+                let (r, g, b) = (q(10), q(5), q(0));
+                let mut best = (i32::MAX, 0u8);
+                for (i, c) in colours.iter().enumerate() {
+                    let d = (c[0] - r).pow(2) + (c[1] - g).pow(2) + (c[2] - b).pow(2);
+                    if d < best.0 {
+                        best = (d, i as u8);
+                    }
+                }
+                best.1
+            })
+            .collect();
+        (pal, lut)
+    })
+}
+
 /// Writes the panels side by side as one animated GIF (to a temporary name, then renamed).
 /// The animation lasts as long as the longest run; a run that ended stays on its last step,
 /// marked "END".
@@ -76,27 +116,46 @@ pub fn render_side_by_side(
         frame_delay_ms: opts.frame_delay_ms,
     };
     let path = expert_path(scenario);
+    let (w, h) = (size * panels.len() as u32, size);
     let result = (|| -> Result<(), String> {
-        let root =
-            BitMapBackend::gif(&tmp, (size * panels.len() as u32, size), opts.frame_delay_ms)
-                .map_err(|e| e.to_string())?
-                .into_drawing_area();
-        let areas = root.split_evenly((1, panels.len()));
+        let file = std::fs::File::create(&tmp).map_err(|e| e.to_string())?;
+        let (pal, lut) = palette();
+        let mut enc = gif::Encoder::new(std::io::BufWriter::new(file), w as u16, h as u16, pal)
+            .map_err(|e| e.to_string())?;
+        enc.set_repeat(gif::Repeat::Infinite).map_err(|e| e.to_string())?;
+        let mut rgb = vec![255u8; (w * h * 3) as usize];
         for it in (0..n).step_by(opts.stride.max(1)) {
-            for ((area, log), panel) in areas.iter().zip(&logs).zip(panels) {
-                draw_log_step(area, scenario, log, it, &path, &ropts)?;
-                draw_label(area, panel.label, 6, 6, 2, BLACK)?;
-                if it >= log.steps.len() {
-                    draw_label(area, "END", 6, size as i32 - 22, 2, RGBColor(200, 0, 0))?;
+            {
+                let root = BitMapBackend::with_buffer(&mut rgb, (w, h)).into_drawing_area();
+                let areas = root.split_evenly((1, panels.len()));
+                for ((area, log), panel) in areas.iter().zip(&logs).zip(panels) {
+                    draw_log_step(area, scenario, log, it, &path, &ropts)?;
+                    draw_label(area, panel.label, 6, 6, 2, BLACK)?;
+                    if it >= log.steps.len() {
+                        draw_label(area, "END", 6, size as i32 - 22, 2, RGBColor(200, 0, 0))?;
+                    }
+                    area.draw(&Rectangle::new(
+                        [(0, 0), (size as i32 - 1, size as i32 - 1)],
+                        BLACK.stroke_width(1),
+                    ))
+                    .map_err(|e| e.to_string())?;
                 }
-                area.draw(&Rectangle::new(
-                    [(0, 0), (size as i32 - 1, size as i32 - 1)],
-                    BLACK.stroke_width(1),
-                ))
-                .map_err(|e| e.to_string())?;
+                root.present().map_err(|e| e.to_string())?;
             }
-            root.present().map_err(|e| e.to_string())?;
+            let indexed: Vec<u8> = rgb
+                .chunks_exact(3)
+                .map(|c| {
+                    lut[(usize::from(c[0] >> 3) << 10)
+                        | (usize::from(c[1] >> 3) << 5)
+                        | usize::from(c[2] >> 3)]
+                })
+                .collect();
+            let mut frame = gif::Frame::from_indexed_pixels(w as u16, h as u16, indexed, None);
+            frame.delay = (opts.frame_delay_ms / 10).min(u32::from(u16::MAX)) as u16;
+            enc.write_frame(&frame).map_err(|e| e.to_string())?;
         }
+        let mut out = enc.into_inner().map_err(|e| e.to_string())?;
+        std::io::Write::flush(&mut out).map_err(|e| e.to_string())?;
         Ok(())
     })();
     match result {
