@@ -170,9 +170,11 @@ fn expert_route(map: &MapIndex, ego: &[EgoState]) -> Route {
     Route { roadblocks, lanes: lanes.iter().map(|&l| map.segments[l].id).collect() }
 }
 
-/// Assembles and validates the scenario.
+/// Assembles and validates the scenario. Validation problems of the map are reported in
+/// `map_file`, the others in `file`.
 pub(crate) fn assemble(
     file: &Path,
+    map_file: &Path,
     raw: RawLog,
     map: soe_scenario::Map,
 ) -> Result<Scenario, ImportError> {
@@ -190,12 +192,7 @@ pub(crate) fn assemble(
     }
     let t0_index = HISTORY_STEPS.min(n - MIN_ITERATIONS);
     let ego = ego_states(&raw);
-    let index = MapIndex::new(&map);
-    let route = expert_route(&index, &ego[t0_index..]);
-    if route.roadblocks.is_empty() {
-        return Err(ImportError::content(file, "ego", "the expert is never on a lane of the map"));
-    }
-    let scenario = Scenario {
+    let mut scenario = Scenario {
         format_version: FORMAT_VERSION,
         id: raw.id,
         scenario_type: ScenarioType::Other,
@@ -206,15 +203,26 @@ pub(crate) fn assemble(
         ego,
         agents: raw.agents,
         traffic_lights: raw.lights,
-        route,
+        route: Route::default(),
     };
-    let errors = soe_scenario::validate_scenario(&scenario);
-    if let Some(first) = errors.first() {
-        return Err(ImportError::Invalid {
-            file: file.to_path_buf(),
+    // Validated before the map is indexed and the route searched: the index and the route
+    // search assume finite, well-formed geometry (the route itself is checked again below).
+    let invalid = |errors: Vec<soe_scenario::ValidationError>| match errors.first() {
+        Some(first) => Err(ImportError::Invalid {
+            file: if first.location.starts_with("map.") { map_file } else { file }.to_path_buf(),
+            kind: first.kind,
             first: first.to_string(),
             count: errors.len(),
-        });
+        }),
+        None => Ok(()),
+    };
+    invalid(soe_scenario::validate_scenario(&scenario))?;
+    let index = MapIndex::new(&scenario.map);
+    let route = expert_route(&index, &scenario.ego[t0_index..]);
+    if route.roadblocks.is_empty() {
+        return Err(ImportError::content(file, "ego", "the expert is never on a lane of the map"));
     }
+    scenario.route = route;
+    invalid(soe_scenario::validate_scenario(&scenario))?;
     Ok(scenario)
 }

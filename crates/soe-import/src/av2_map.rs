@@ -10,7 +10,6 @@ use crate::error::ImportError;
 use crate::mapbuild::{RawLane, RawMap};
 use serde::Deserialize;
 use soe_scenario::{Point, TurnType};
-use std::collections::BTreeMap;
 use std::path::Path;
 
 #[derive(Deserialize)]
@@ -47,11 +46,54 @@ struct Crossing {
 
 #[derive(Deserialize)]
 struct LogMap {
-    lane_segments: BTreeMap<String, LaneSegment>,
-    #[serde(default)]
-    drivable_areas: BTreeMap<String, DrivableArea>,
-    #[serde(default)]
-    pedestrian_crossings: BTreeMap<String, Crossing>,
+    #[serde(deserialize_with = "entries")]
+    lane_segments: Vec<(String, LaneSegment)>,
+    #[serde(default, deserialize_with = "entries")]
+    drivable_areas: Vec<(String, DrivableArea)>,
+    #[serde(default, deserialize_with = "entries")]
+    pedestrian_crossings: Vec<(String, Crossing)>,
+}
+
+/// A JSON object as its entries in file order, keeping repeated keys (a map type would keep
+/// only the last of them silently).
+fn entries<'de, D, T>(d: D) -> Result<Vec<(String, T)>, D::Error>
+where
+    D: serde::Deserializer<'de>,
+    T: Deserialize<'de>,
+{
+    struct V<T>(std::marker::PhantomData<T>);
+    impl<'de, T: Deserialize<'de>> serde::de::Visitor<'de> for V<T> {
+        type Value = Vec<(String, T)>;
+        fn expecting(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+            f.write_str("an object")
+        }
+        fn visit_map<A: serde::de::MapAccess<'de>>(
+            self,
+            mut m: A,
+        ) -> Result<Self::Value, A::Error> {
+            let mut out = Vec::new();
+            while let Some(e) = m.next_entry::<String, T>()? {
+                out.push(e);
+            }
+            Ok(out)
+        }
+    }
+    d.deserialize_map(V(std::marker::PhantomData))
+}
+
+/// Refuses a key that appears twice in one object.
+fn unique_keys<T>(file: &Path, object: &str, v: &[(String, T)]) -> Result<(), ImportError> {
+    let mut seen = std::collections::BTreeSet::new();
+    for (k, _) in v {
+        if !seen.insert(k.as_str()) {
+            return Err(ImportError::DuplicateId {
+                file: file.to_path_buf(),
+                place: format!("{object}.{k}"),
+                id: k.clone(),
+            });
+        }
+    }
+    Ok(())
 }
 
 fn pts(v: &[Xyz]) -> Vec<Point> {
@@ -83,9 +125,15 @@ pub(crate) fn json_error(file: &Path, e: serde_json::Error) -> ImportError {
 
 /// Reads an AV2 log map into source lanes.
 pub(crate) fn read_av2_map(file: &Path, name: &str) -> Result<RawMap, ImportError> {
-    let text = std::fs::read_to_string(file)
-        .map_err(|source| ImportError::Io { file: file.to_path_buf(), source })?;
-    let m: LogMap = serde_json::from_str(&text).map_err(|e| json_error(file, e))?;
+    let text = ImportError::read_text(file)?;
+    let mut m: LogMap = serde_json::from_str(&text).map_err(|e| json_error(file, e))?;
+    unique_keys(file, "lane_segments", &m.lane_segments)?;
+    unique_keys(file, "drivable_areas", &m.drivable_areas)?;
+    unique_keys(file, "pedestrian_crossings", &m.pedestrian_crossings)?;
+    // Key order, as the map types this replaced gave.
+    m.lane_segments.sort_by(|a, b| a.0.cmp(&b.0));
+    m.drivable_areas.sort_by(|a, b| a.0.cmp(&b.0));
+    m.pedestrian_crossings.sort_by(|a, b| a.0.cmp(&b.0));
     let mut lanes = Vec::new();
     for (key, s) in &m.lane_segments {
         if key.parse::<u64>().ok() != Some(s.id) {
@@ -114,13 +162,13 @@ pub(crate) fn read_av2_map(file: &Path, name: &str) -> Result<RawMap, ImportErro
     }
     let crosswalks = m
         .pedestrian_crossings
-        .values()
-        .map(|c| {
+        .iter()
+        .map(|(_, c)| {
             let mut p = pts(&c.edge1);
             p.extend(pts(&c.edge2).into_iter().rev());
             p
         })
         .collect();
-    let drivable = m.drivable_areas.values().map(|d| pts(&d.area_boundary)).collect();
+    let drivable = m.drivable_areas.iter().map(|(_, d)| pts(&d.area_boundary)).collect();
     Ok(RawMap { name: name.to_string(), lanes, crosswalks, drivable, strict_refs: false })
 }

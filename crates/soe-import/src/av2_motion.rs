@@ -7,7 +7,7 @@
 //! rate's lateral part. AV2 gives no object sizes: [`default_size`] fills them.
 
 use crate::assemble::{RawLog, assemble, ego_from_centre};
-use crate::error::ImportError;
+use crate::error::{ImportError, MAX_ROWS};
 use crate::mapbuild::build_map;
 use parquet::file::reader::{FileReader, SerializedFileReader};
 use parquet::record::Field;
@@ -72,7 +72,25 @@ fn as_i64(file: &Path, col: &str, row: usize, f: &Field) -> Result<i64, ImportEr
     }
 }
 
+/// Longest id or type string read (AV2's are under 40 bytes). Bounds memory: a dictionary-
+/// encoded column can repeat one long string for every row of a file of a few KB (found by
+/// fuzzing: 3.7 KB decoded to gigabytes).
+const MAX_STR_BYTES: usize = 128;
+
 fn as_str(file: &Path, col: &str, row: usize, f: &Field) -> Result<String, ImportError> {
+    let len = match f {
+        Field::Str(s) => s.len(),
+        Field::Bytes(b) => b.len(),
+        _ => 0,
+    };
+    if len > MAX_STR_BYTES {
+        return Err(ImportError::WrongType {
+            file: file.to_path_buf(),
+            place: format!("column `{col}`, row {row}"),
+            expected: "a string of at most 128 bytes",
+            found: format!("{len} bytes"),
+        });
+    }
     match f {
         Field::Str(s) => Ok(s.clone()),
         Field::Bytes(b) => std::str::from_utf8(b.data())
@@ -91,6 +109,79 @@ struct Row {
     heading: f64,
     vx: f64,
     vy: f64,
+    row: usize,
+}
+
+/// Largest uncompressed size of one column chunk, bytes.
+const MAX_CHUNK_BYTES: u64 = 1 << 30;
+
+/// Refuses a footer that declares more rows than [`MAX_ROWS`], or column chunks that do not
+/// fit in the file or would decompress to more than [`MAX_CHUNK_BYTES`], before any page is
+/// read (a crafted footer could otherwise make the decoder allocate what it declares).
+fn check_declared_sizes(
+    file: &Path,
+    meta: &parquet::file::metadata::ParquetMetaData,
+    file_size: u64,
+) -> Result<(), ImportError> {
+    let too_large = |place: String, what: &'static str, count: u64, limit: u64| {
+        ImportError::TooLarge { file: file.to_path_buf(), place, what, count, limit }
+    };
+    let rows = u64::try_from(meta.file_metadata().num_rows()).unwrap_or(u64::MAX);
+    if rows > MAX_ROWS {
+        return Err(too_large("footer num_rows".into(), "rows", rows, MAX_ROWS));
+    }
+    // Flat columns only: a repeated (list) column lets a few bytes of run-length levels
+    // declare millions of values in one row (found by fuzzing: 3.7 KB decoded to 13 GB).
+    for c in meta.file_metadata().schema_descr().columns() {
+        if c.max_rep_level() > 0 {
+            return Err(ImportError::WrongType {
+                file: file.to_path_buf(),
+                place: format!("schema, column `{}`", c.path().string()),
+                expected: "a flat (non-repeated) column",
+                found: "a repeated column".into(),
+            });
+        }
+    }
+    for (g, rg) in meta.row_groups().iter().enumerate() {
+        let rg_rows = u64::try_from(rg.num_rows()).unwrap_or(u64::MAX);
+        if rg_rows > MAX_ROWS {
+            return Err(too_large(format!("row group {g}"), "rows", rg_rows, MAX_ROWS));
+        }
+        for c in rg.columns() {
+            let place = format!("row group {g}, column `{}`", c.column_path().string());
+            // parquet asserts (panics) on a negative start or length: checked here first.
+            let start = c.dictionary_page_offset().unwrap_or_else(|| c.data_page_offset());
+            let (Ok(start), Ok(comp)) = (u64::try_from(start), u64::try_from(c.compressed_size()))
+            else {
+                return Err(ImportError::Malformed {
+                    file: file.to_path_buf(),
+                    format: "parquet",
+                    place,
+                    reason: format!(
+                        "negative column chunk offset {start} or length {}",
+                        c.compressed_size()
+                    ),
+                });
+            };
+            if start.saturating_add(comp) > file_size {
+                return Err(too_large(
+                    place,
+                    "compressed bytes",
+                    start.saturating_add(comp),
+                    file_size,
+                ));
+            }
+            let values = u64::try_from(c.num_values()).unwrap_or(u64::MAX);
+            if values > MAX_ROWS {
+                return Err(too_large(place, "values", values, MAX_ROWS));
+            }
+            let raw = u64::try_from(c.uncompressed_size()).unwrap_or(u64::MAX);
+            if raw > MAX_CHUNK_BYTES {
+                return Err(too_large(place, "uncompressed bytes", raw, MAX_CHUNK_BYTES));
+            }
+        }
+    }
+    Ok(())
 }
 
 fn read_rows(file: &Path) -> Result<(Vec<Row>, Option<String>), ImportError> {
@@ -102,7 +193,9 @@ fn read_rows(file: &Path) -> Result<(Vec<Row>, Option<String>), ImportError> {
         place: place.to_string(),
         reason: e.to_string(),
     };
+    let size = ImportError::check_size(file)?;
     let reader = SerializedFileReader::new(f).map_err(|e| malformed("footer", e))?;
+    check_declared_sizes(file, reader.metadata(), size)?;
     let names: Vec<String> = reader
         .metadata()
         .file_metadata()
@@ -121,6 +214,82 @@ fn read_rows(file: &Path) -> Result<(Vec<Row>, Option<String>), ImportError> {
         })?;
     }
     let scenario_col = names.iter().position(|n| n == "scenario_id");
+    // The parquet decoder still asserts on some malformed pages: a panic inside it becomes
+    // this file's error, never the caller's crash.
+    let decoded = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+        decode_rows(file, &reader, at, scenario_col)
+    }));
+    match decoded {
+        Ok(r) => r,
+        Err(p) => {
+            let why = p
+                .downcast_ref::<&str>()
+                .map(|s| s.to_string())
+                .or_else(|| p.downcast_ref::<String>().cloned())
+                .unwrap_or_else(|| "decoder panicked".into());
+            Err(ImportError::Malformed {
+                file: file.to_path_buf(),
+                format: "parquet",
+                place: "rows".into(),
+                reason: format!("the decoder panicked: {why}"),
+            })
+        }
+    }
+}
+
+/// Reads every page once before decoding: parquet-58's dictionary decoder allocates the value
+/// count a dictionary page header declares (found by fuzzing: 13 GB from a 3.7 KB file), so a
+/// dictionary page must not declare more values than it has bytes (every plain-encoded value
+/// takes at least one).
+fn check_dictionary_pages(
+    file: &Path,
+    reader: &SerializedFileReader<std::fs::File>,
+) -> Result<(), ImportError> {
+    use parquet::column::page::Page;
+    let malformed = |place: String, e: parquet::errors::ParquetError| ImportError::Malformed {
+        file: file.to_path_buf(),
+        format: "parquet",
+        place,
+        reason: e.to_string(),
+    };
+    for g in 0..reader.num_row_groups() {
+        let rg = reader.get_row_group(g).map_err(|e| malformed(format!("row group {g}"), e))?;
+        for c in 0..rg.num_columns() {
+            let name = rg.metadata().column(c).column_path().string();
+            let place = format!("row group {g}, column `{name}`");
+            let mut pages =
+                rg.get_column_page_reader(c).map_err(|e| malformed(place.clone(), e))?;
+            while let Some(page) = pages.get_next_page().map_err(|e| malformed(place.clone(), e))? {
+                if let Page::DictionaryPage { buf, num_values, .. } = &page
+                    && *num_values as usize > buf.len()
+                {
+                    return Err(ImportError::TooLarge {
+                        file: file.to_path_buf(),
+                        place: format!("{place}, dictionary page"),
+                        what: "dictionary values",
+                        count: u64::from(*num_values),
+                        limit: buf.len() as u64,
+                    });
+                }
+            }
+        }
+    }
+    Ok(())
+}
+
+fn decode_rows(
+    file: &Path,
+    reader: &SerializedFileReader<std::fs::File>,
+    at: [usize; 8],
+    scenario_col: Option<usize>,
+) -> Result<(Vec<Row>, Option<String>), ImportError> {
+    let malformed = |place: &str, e: parquet::errors::ParquetError| ImportError::Malformed {
+        file: file.to_path_buf(),
+        format: "parquet",
+        place: place.to_string(),
+        reason: e.to_string(),
+    };
+    check_dictionary_pages(file, reader)?;
     let mut rows = Vec::new();
     let mut scenario_id = None;
     let iter = reader.get_row_iter(None).map_err(|e| malformed("rows", e))?;
@@ -133,15 +302,29 @@ fn read_rows(file: &Path) -> Result<(Vec<Row>, Option<String>), ImportError> {
         {
             scenario_id = Some(as_str(file, "scenario_id", r, f)?);
         }
+        if r as u64 >= MAX_ROWS {
+            return Err(ImportError::TooLarge {
+                file: file.to_path_buf(),
+                place: format!("row {r}"),
+                what: "rows",
+                count: r as u64 + 1,
+                limit: MAX_ROWS,
+            });
+        }
+        let num = |k: usize| -> Result<f64, ImportError> {
+            let v = as_f64(file, COLUMNS[k], r, get(k))?;
+            ImportError::finite(file, || format!("column `{}`, row {r}", COLUMNS[k]), v)
+        };
         rows.push(Row {
             track: as_str(file, COLUMNS[0], r, get(0))?,
             kind: as_str(file, COLUMNS[1], r, get(1))?,
             step: as_i64(file, COLUMNS[2], r, get(2))?,
-            x: as_f64(file, COLUMNS[3], r, get(3))?,
-            y: as_f64(file, COLUMNS[4], r, get(4))?,
-            heading: as_f64(file, COLUMNS[5], r, get(5))?,
-            vx: as_f64(file, COLUMNS[6], r, get(6))?,
-            vy: as_f64(file, COLUMNS[7], r, get(7))?,
+            x: num(3)?,
+            y: num(4)?,
+            heading: num(5)?,
+            vx: num(6)?,
+            vy: num(7)?,
+            row: r,
         });
     }
     Ok((rows, scenario_id))
@@ -150,21 +333,34 @@ fn read_rows(file: &Path) -> Result<(Vec<Row>, Option<String>), ImportError> {
 /// Imports one AV2 motion-forecasting scenario and its log map.
 pub fn import_av2_motion(parquet: &Path, map_json: &Path) -> Result<Scenario, ImportError> {
     let (rows, scenario_id) = read_rows(parquet)?;
-    let steps = rows.iter().map(|r| r.step).max().map_or(0, |m| m + 1);
-    if rows.iter().any(|r| r.step < 0) || steps > 10_000 {
+    if let Some(r) = rows.iter().find(|r| !(0..10_000).contains(&r.step)) {
         return Err(ImportError::content(
             parquet,
-            "column `timestep`",
-            "time steps out of 0..10000",
+            format!("column `timestep`, row {}", r.row),
+            format!("time step {} is out of 0..10000", r.step),
         ));
     }
+    let steps = rows.iter().map(|r| r.step).max().map_or(0, |m| m + 1);
     let n = steps as usize;
+    let n_tracks = rows.iter().map(|r| r.track.as_str()).collect::<std::collections::BTreeSet<_>>();
+    ImportError::check_cells(parquet, "columns `track_id` x `timestep`", n_tracks.len(), n)?;
     let mut tracks: BTreeMap<String, (String, Vec<Option<Row>>)> = BTreeMap::new();
     for r in rows {
         let e = tracks
             .entry(r.track.clone())
             .or_insert_with(|| (r.kind.clone(), (0..n).map(|_| None).collect()));
         let k = r.step as usize;
+        if let Some(prev) = &e.1[k] {
+            return Err(ImportError::NonMonotonicTime {
+                file: parquet.to_path_buf(),
+                place: format!(
+                    "column `timestep`, row {} (track {}, also at row {})",
+                    r.row, r.track, prev.row
+                ),
+                previous: r.step,
+                time: r.step,
+            });
+        }
         e.1[k] = Some(r);
     }
     let Some((_, ego_rows)) = tracks.remove(EGO_TRACK) else {
@@ -228,5 +424,5 @@ pub fn import_av2_motion(parquet: &Path, map_json: &Path) -> Result<Scenario, Im
         agents,
         lights: built.lights,
     };
-    assemble(parquet, raw, built.map)
+    assemble(parquet, map_json, raw, built.map)
 }

@@ -10,7 +10,7 @@
 //! ego pose of their sweep; their velocity is the central difference of their positions.
 
 use crate::assemble::{RawLog, assemble, velocities};
-use crate::error::ImportError;
+use crate::error::{ImportError, MAX_ROWS};
 use crate::mapbuild::build_map;
 use arrow_array::{
     Array, Float32Array, Float64Array, Int64Array, LargeStringArray, RecordBatch, StringArray,
@@ -36,6 +36,54 @@ pub fn sensor_category(category: &str) -> AgentType {
     }
 }
 
+/// Checks an Arrow IPC file's footer before arrow-ipc reads it: the footer length, and every
+/// block (offset, metadata and body length) inside the file, so that no declared size is
+/// allocated that the file does not hold.
+fn check_footer(file: &Path, bytes: &[u8], size: u64) -> Result<(), ImportError> {
+    let bad = |place: &str, reason: String| ImportError::Malformed {
+        file: file.to_path_buf(),
+        format: "Arrow IPC (feather)",
+        place: place.to_string(),
+        reason,
+    };
+    let n = bytes.len();
+    if n < 18 || &bytes[..6] != b"ARROW1" || &bytes[n - 6..] != b"ARROW1" {
+        return Err(bad("file magic", format!("{n} bytes without ARROW1 at both ends")));
+    }
+    let mut len4 = [0u8; 4];
+    len4.copy_from_slice(&bytes[n - 10..n - 6]);
+    let footer_len = i32::from_le_bytes(len4);
+    let footer_len =
+        usize::try_from(footer_len).ok().filter(|l| *l <= n - 18).ok_or_else(|| {
+            bad("footer length", format!("{footer_len} does not fit in {size} bytes"))
+        })?;
+    let footer = arrow_ipc::root_as_footer(&bytes[n - 10 - footer_len..n - 10])
+        .map_err(|e| bad("footer", e.to_string()))?;
+    if footer.schema().is_none() {
+        return Err(bad("footer", "no schema".into()));
+    }
+    let blocks = footer.recordBatches().into_iter().flatten().map(|b| ("record batch", b));
+    let dicts = footer.dictionaries().into_iter().flatten().map(|b| ("dictionary", b));
+    for (i, (what, b)) in blocks.chain(dicts).enumerate() {
+        let (off, meta, body) = (b.offset(), i64::from(b.metaDataLength()), b.bodyLength());
+        let end = off.checked_add(meta).and_then(|e| e.checked_add(body));
+        if off < 0 || meta < 0 || body < 0 || end.is_none_or(|e| e as u64 > size) {
+            return Err(bad(
+                &format!("footer block {i} ({what})"),
+                format!(
+                    "offset {off} + metadata {meta} + body {body} bytes is outside the {size}-byte file"
+                ),
+            ));
+        }
+    }
+    if let Some(kv) = footer.custom_metadata()
+        && kv.iter().any(|kv| kv.key().is_none() || kv.value().is_none())
+    {
+        return Err(bad("footer custom metadata", "a key or value is absent".into()));
+    }
+    Ok(())
+}
+
 /// All record batches of an Arrow IPC file, concatenated per column on demand.
 struct Table {
     file: std::path::PathBuf,
@@ -52,12 +100,45 @@ impl Table {
             place,
             reason: e.to_string(),
         };
-        let reader = arrow_ipc::reader::FileReader::try_new(f, None)
-            .map_err(|e| malformed("footer/schema".into(), &e))?;
-        let mut batches = Vec::new();
-        for (i, b) in reader.enumerate() {
-            batches.push(b.map_err(|e| malformed(format!("record batch {i}"), &e))?);
-        }
+        let size = ImportError::check_size(file)?;
+        let bytes = std::fs::read(file)
+            .map_err(|source| ImportError::Io { file: file.to_path_buf(), source })?;
+        check_footer(file, &bytes, size)?;
+        drop(f);
+        // arrow-ipc unwraps on some malformed input (negative lengths, absent schema): a
+        // panic in the decoder is turned into this file's error, never the caller's crash.
+        let decoded = std::panic::catch_unwind(|| {
+            let reader = arrow_ipc::reader::FileReader::try_new(std::io::Cursor::new(&bytes), None)
+                .map_err(|e| malformed("footer/schema".into(), &e))?;
+            let mut batches = Vec::new();
+            let mut rows = 0u64;
+            for (i, b) in reader.enumerate() {
+                let b = b.map_err(|e| malformed(format!("record batch {i}"), &e))?;
+                rows += b.num_rows() as u64;
+                if rows > MAX_ROWS {
+                    return Err(ImportError::TooLarge {
+                        file: file.to_path_buf(),
+                        place: format!("record batch {i}"),
+                        what: "rows",
+                        count: rows,
+                        limit: MAX_ROWS,
+                    });
+                }
+                batches.push(b);
+            }
+            Ok(batches)
+        });
+        let batches = match decoded {
+            Ok(r) => r?,
+            Err(p) => {
+                let why = p
+                    .downcast_ref::<&str>()
+                    .map(|s| s.to_string())
+                    .or_else(|| p.downcast_ref::<String>().cloned())
+                    .unwrap_or_else(|| "decoder panicked".into());
+                return Err(malformed("record batches".into(), &why));
+            }
+        };
         Ok(Self { file: file.to_path_buf(), batches })
     }
     fn columns(&self, name: &str) -> Result<Vec<&dyn Array>, ImportError> {
@@ -89,20 +170,37 @@ impl Table {
         }
     }
     fn f64s(&self, name: &str) -> Result<Vec<f64>, ImportError> {
-        let mut out = Vec::new();
+        let mut out: Vec<Option<f64>> = Vec::new();
         for a in self.columns(name)? {
             if let Some(v) = a.as_any().downcast_ref::<Float64Array>() {
-                out.extend(v.iter().map(|x| x.unwrap_or(f64::NAN)));
+                out.extend(v.iter());
             } else if let Some(v) = a.as_any().downcast_ref::<Float32Array>() {
-                out.extend(v.iter().map(|x| x.map_or(f64::NAN, f64::from)));
+                out.extend(v.iter().map(|x| x.map(f64::from)));
             } else {
                 return Err(self.wrong(name, "a float column", a));
             }
         }
-        if let Some(r) = out.iter().position(|v| v.is_nan()) {
-            return Err(self.null(name, r));
+        out.iter()
+            .enumerate()
+            .map(|(r, v)| match v {
+                None => Err(self.null(name, r)),
+                Some(v) => {
+                    ImportError::finite(&self.file, || format!("column `{name}`, row {r}"), *v)
+                }
+            })
+            .collect()
+    }
+    /// Nanosecond time stamps, in 0..2^62 so that no difference or half-window overflows.
+    fn times(&self, name: &str) -> Result<Vec<i64>, ImportError> {
+        let v = self.i64s(name)?;
+        if let Some((r, t)) = v.iter().enumerate().find(|(_, t)| !(0..1 << 62).contains(*t)) {
+            return Err(ImportError::content(
+                &self.file,
+                format!("column `{name}`, row {r}"),
+                format!("time stamp {t} ns is out of 0..2^62"),
+            ));
         }
-        Ok(out)
+        Ok(v)
     }
     fn i64s(&self, name: &str) -> Result<Vec<i64>, ImportError> {
         let mut out = Vec::new();
@@ -173,7 +271,7 @@ pub fn import_av2_sensor(
 ) -> Result<Scenario, ImportError> {
     let pt = Table::read(poses)?;
     let (ts, qw, qx, qy, qz, tx, ty) = (
-        pt.i64s("timestamp_ns")?,
+        pt.times("timestamp_ns")?,
         pt.f64s("qw")?,
         pt.f64s("qx")?,
         pt.f64s("qy")?,
@@ -188,7 +286,7 @@ pub fn import_av2_sensor(
     let ego_track = PoseTrack(track);
 
     let at = Table::read(annotations)?;
-    let t_ns = at.i64s("timestamp_ns")?;
+    let t_ns = at.times("timestamp_ns")?;
     let uuid = at.strings("track_uuid")?;
     let cat = at.strings("category")?;
     let (len, wid, hei) = (at.f64s("length_m")?, at.f64s("width_m")?, at.f64s("height_m")?);
@@ -228,6 +326,29 @@ pub fn import_av2_sensor(
     for (r, u) in uuid.iter().enumerate() {
         by_track.entry(u.as_str()).or_default().push(r);
     }
+    ImportError::check_cells(annotations, "tracks x sweeps", by_track.len(), n)?;
+    let rows = t_ns.len();
+    for (name, len) in [
+        ("track_uuid", uuid.len()),
+        ("category", cat.len()),
+        ("length_m", len.len()),
+        ("width_m", wid.len()),
+        ("height_m", hei.len()),
+        ("qw", bw.len()),
+        ("qx", bx.len()),
+        ("qy", by.len()),
+        ("qz", bz.len()),
+        ("tx_m", btx.len()),
+        ("ty_m", bty.len()),
+    ] {
+        if len != rows {
+            return Err(ImportError::content(
+                annotations,
+                format!("column `{name}`"),
+                format!("{len} rows, `timestamp_ns` has {rows}"),
+            ));
+        }
+    }
     let mut agents = Vec::new();
     for (i, (u, rows)) in by_track.iter().enumerate() {
         let mut states: Vec<Option<AgentState>> = vec![None; n];
@@ -235,6 +356,13 @@ pub fn import_av2_sensor(
         let mut kinds = BTreeMap::<&str, usize>::new();
         for &r in rows {
             let Some(&k) = slot.get(&t_ns[r]) else { continue };
+            if states[k].is_some() {
+                return Err(ImportError::DuplicateId {
+                    file: annotations.to_path_buf(),
+                    place: format!("column `track_uuid`, row {r} (sweep {} ns)", t_ns[r]),
+                    id: u.to_string(),
+                });
+            }
             let e = ego[k];
             let (s, c) = e.heading.sin_cos();
             let p = Point::new(e.x + c * btx[r] - s * bty[r], e.y + s * btx[r] + c * bty[r]);
@@ -269,7 +397,6 @@ pub fn import_av2_sensor(
             v[v.len() / 2]
         };
         let kind = kinds.iter().max_by_key(|(_, c)| **c).map_or("", |(k, _)| *k);
-        let _ = u;
         agents.push(AgentTrack {
             id: i as u32 + 1,
             agent_type: sensor_category(kind),
@@ -308,5 +435,5 @@ pub fn import_av2_sensor(
         agents,
         lights: built.lights,
     };
-    assemble(annotations, raw, built.map)
+    assemble(annotations, map_json, raw, built.map)
 }

@@ -17,6 +17,9 @@ use soe_scenario::{
 use std::collections::{BTreeMap, HashMap};
 use std::path::Path;
 
+/// Last time step read (100 000 steps: 2.8 h at 10 Hz).
+const MAX_STEP: i64 = 99_999;
+
 /// Sign ids whose first value is a speed limit in m/s (US, German and generic codes).
 const SPEED_LIMIT_SIGNS: [&str; 3] = ["R2-1", "274", "MAX_SPEED"];
 
@@ -43,12 +46,31 @@ impl Ctx<'_, '_> {
     fn num(&self, n: Node<'_, '_>, path: &[&str]) -> Result<f64, ImportError> {
         let e = self.path(n, path)?;
         let t = e.text().unwrap_or("").trim();
-        t.parse::<f64>().map_err(|_| ImportError::WrongType {
+        let v = t.parse::<f64>().map_err(|_| ImportError::WrongType {
             file: self.file.to_path_buf(),
             place: self.place(e, ""),
             expected: "a number",
             found: format!("{t:?}"),
-        })
+        })?;
+        ImportError::finite(self.file, || self.place(e, ""), v)
+    }
+    /// A whole number in `range` (time steps, durations, offsets).
+    fn int(
+        &self,
+        n: Node<'_, '_>,
+        path: &[&str],
+        range: std::ops::RangeInclusive<i64>,
+    ) -> Result<i64, ImportError> {
+        let v = self.num(n, path)?.round();
+        if !(*range.start() as f64..=*range.end() as f64).contains(&v) {
+            let e = self.path(n, path)?;
+            return Err(ImportError::content(
+                self.file,
+                self.place(e, ""),
+                format!("{v} is out of {}..={}", range.start(), range.end()),
+            ));
+        }
+        Ok(v as i64)
     }
     fn id_attr(&self, n: Node<'_, '_>, attr: &str) -> Result<u64, ImportError> {
         let v = n.attribute(attr).unwrap_or("");
@@ -128,7 +150,7 @@ fn read_obstacle(c: &Ctx<'_, '_>, o: Node<'_, '_>) -> Result<Obstacle, ImportErr
         (r, r)
     };
     let state = |s: Node<'_, '_>| -> Result<(i64, Pose, f64), ImportError> {
-        let t = c.num(s, &["time", "exact"])?;
+        let t = c.int(s, &["time", "exact"], 0..=MAX_STEP)?;
         let x = c.num(s, &["position", "point", "x"])?;
         let y = c.num(s, &["position", "point", "y"])?;
         let h = c.num(s, &["orientation", "exact"])?;
@@ -136,12 +158,22 @@ fn read_obstacle(c: &Ctx<'_, '_>, o: Node<'_, '_>) -> Result<Obstacle, ImportErr
             .children()
             .find(|n| n.has_tag_name("velocity"))
             .map_or(Ok(0.0), |_| c.num(s, &["velocity", "exact"]))?;
-        Ok((t.round() as i64, Pose::new(x, y, h), v))
+        Ok((t, Pose::new(x, y, h), v))
     };
     let mut states = vec![state(c.child(o, "initialState")?)?];
     if let Some(tr) = o.children().find(|n| n.has_tag_name("trajectory")) {
         for s in tr.children().filter(|n| n.has_tag_name("state")) {
-            states.push(state(s)?);
+            let st = state(s)?;
+            let previous = states.last().map_or(-1, |p| p.0);
+            if st.0 <= previous {
+                return Err(ImportError::NonMonotonicTime {
+                    file: c.file.to_path_buf(),
+                    place: format!("obstacle {id}, {}", c.place(s, "")),
+                    previous,
+                    time: st.0,
+                });
+            }
+            states.push(st);
         }
     }
     Ok(Obstacle { id, kind, length, width, states })
@@ -165,8 +197,7 @@ pub fn choose_ego(obs: &[(u64, &str, Vec<Option<Point>>)]) -> Option<usize> {
 
 /// Imports one CommonRoad scenario file.
 pub fn import_commonroad(file: &Path) -> Result<Scenario, ImportError> {
-    let text = std::fs::read_to_string(file)
-        .map_err(|source| ImportError::Io { file: file.to_path_buf(), source })?;
+    let text = ImportError::read_text(file)?;
     let doc = Document::parse(&text).map_err(|e| ImportError::Malformed {
         file: file.to_path_buf(),
         format: "XML",
@@ -185,24 +216,33 @@ pub fn import_commonroad(file: &Path) -> Result<Scenario, ImportError> {
     }
     let name = root.attribute("benchmarkID").unwrap_or("commonroad").to_string();
     let mut obstacles = Vec::new();
+    let mut ids = std::collections::HashSet::new();
     for o in root
         .children()
         .filter(|n| n.has_tag_name("dynamicObstacle") || n.has_tag_name("staticObstacle"))
     {
-        obstacles.push((o.has_tag_name("staticObstacle"), read_obstacle(&c, o)?));
+        let ob = read_obstacle(&c, o)?;
+        if !ids.insert(ob.id) {
+            return Err(ImportError::DuplicateId {
+                file: file.to_path_buf(),
+                place: c.place(o, "attribute `id`"),
+                id: ob.id.to_string(),
+            });
+        }
+        obstacles.push((o.has_tag_name("staticObstacle"), ob));
     }
+    // Time steps are in 0..=MAX_STEP (checked as read).
     let steps =
         obstacles.iter().flat_map(|(_, o)| o.states.iter().map(|s| s.0)).max().unwrap_or(0) + 1;
-    if !(2..=100_000).contains(&steps)
-        || obstacles.iter().any(|(_, o)| o.states.iter().any(|s| s.0 < 0))
-    {
+    if steps < 2 {
         return Err(ImportError::content(
             file,
             "obstacle time steps",
-            format!("{steps} steps: out of range"),
+            format!("{steps} step: at least 2 are needed"),
         ));
     }
     let n = steps as usize;
+    ImportError::check_cells(file, "obstacles x time steps", obstacles.len(), n)?;
     let grid = |o: &Obstacle, fill: bool| -> Vec<Option<(Pose, f64)>> {
         let mut g = vec![None; n];
         for &(t, p, v) in &o.states {
@@ -277,7 +317,7 @@ pub fn import_commonroad(file: &Path) -> Result<Scenario, ImportError> {
         agents,
         lights: built.lights,
     };
-    assemble(file, raw, built.map)
+    assemble(file, file, raw, built.map)
 }
 
 fn read_map(
@@ -303,25 +343,19 @@ fn read_map(
         let mut cycle = Vec::new();
         for e in cyc.children().filter(|n| n.has_tag_name("cycleElement")) {
             let color = c.child(e, "color")?.text().unwrap_or("").trim();
-            cycle.push((c.num(e, &["duration"])?.round() as i64, light_status(color)));
+            cycle.push((c.int(e, &["duration"], 0..=MAX_STEP)?, light_status(color)));
         }
         let offset = cyc
             .children()
             .find(|n| n.has_tag_name("timeOffset"))
-            .map_or(Ok(0.0), |_| c.num(cyc, &["timeOffset"]))?;
+            .map_or(Ok(0), |_| c.int(cyc, &["timeOffset"], -MAX_STEP..=MAX_STEP))?;
         let active = l
             .children()
             .find(|n| n.has_tag_name("active"))
             .and_then(|a| a.text())
             .is_none_or(|t| t.trim() != "false");
         let states = (0..steps as i64)
-            .map(|k| {
-                if active {
-                    light_at(&cycle, offset.round() as i64, k)
-                } else {
-                    LightStatus::Unknown
-                }
-            })
+            .map(|k| if active { light_at(&cycle, offset, k) } else { LightStatus::Unknown })
             .collect();
         lights.insert(id, states);
     }

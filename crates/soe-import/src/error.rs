@@ -58,6 +58,52 @@ pub enum ImportError {
         /// The id referenced.
         id: String,
     },
+    /// A NaN or infinite number where a coordinate, angle, size or time is expected.
+    #[error("{}: {place}: {value} is not a finite number", file.display())]
+    NonFinite {
+        /// The file.
+        file: PathBuf,
+        /// Column and row, or element path.
+        place: String,
+        /// The value read.
+        value: f64,
+    },
+    /// Time stamps (or time steps) of one track that repeat or go backwards.
+    #[error("{}: {place}: time {time} does not follow {previous}", file.display())]
+    NonMonotonicTime {
+        /// The file.
+        file: PathBuf,
+        /// The track and row or element.
+        place: String,
+        /// The earlier time (step or stamp, as in the file).
+        previous: i64,
+        /// The time that does not follow it.
+        time: i64,
+    },
+    /// Two elements (obstacles, lanes, lane segments) with one id.
+    #[error("{}: {place}: id {id} is used twice", file.display())]
+    DuplicateId {
+        /// The file.
+        file: PathBuf,
+        /// Where the second one is.
+        place: String,
+        /// The id.
+        id: String,
+    },
+    /// The file is, or declares, more than the importer reads: refused before allocating.
+    #[error("{}: {place}: {what} {count} exceeds the limit of {limit}", file.display())]
+    TooLarge {
+        /// The file.
+        file: PathBuf,
+        /// Where the count is declared (footer, row group, element).
+        place: String,
+        /// What is counted (`bytes`, `rows`, `track x time cells`).
+        what: &'static str,
+        /// The count found or declared.
+        count: u64,
+        /// The limit.
+        limit: u64,
+    },
     /// The content decodes but cannot make a scenario (no ego, too short, no lane, ...).
     #[error("{}: {place}: {reason}", file.display())]
     Content {
@@ -74,14 +120,85 @@ pub enum ImportError {
     Invalid {
         /// The source file.
         file: PathBuf,
-        /// The first validation problem.
+        /// The first validation problem's kind.
+        kind: soe_scenario::InvalidKind,
+        /// The first validation problem (element path and reason).
         first: String,
         /// How many problems.
         count: usize,
     },
 }
 
+/// Largest source file read, bytes (the real AV2 and CommonRoad files are under 1 MB).
+pub const MAX_FILE_BYTES: u64 = 256 * 1024 * 1024;
+
+/// Largest (tracks x time steps) grid an importer builds: 5 million cells, under 500 MB of
+/// track states; an AV2 scenario has about 110 x 100 (a fuzzed 3.7 KB parquet reached 3.4 GB
+/// with the 20 million first chosen).
+pub const MAX_TRACK_CELLS: u64 = 5_000_000;
+
+/// Largest number of table rows read from a parquet or Arrow IPC file (an AV2 scenario has
+/// about 10 000; a dictionary-encoded parquet can declare millions in a few KB).
+pub const MAX_ROWS: u64 = 1_000_000;
+
 impl ImportError {
+    /// Refuses a file larger than [`MAX_FILE_BYTES`] before reading it.
+    pub(crate) fn check_size(file: &std::path::Path) -> Result<u64, Self> {
+        let size = std::fs::metadata(file)
+            .map_err(|source| Self::Io { file: file.to_path_buf(), source })?
+            .len();
+        if size > MAX_FILE_BYTES {
+            return Err(Self::TooLarge {
+                file: file.to_path_buf(),
+                place: "file".into(),
+                what: "bytes",
+                count: size,
+                limit: MAX_FILE_BYTES,
+            });
+        }
+        Ok(size)
+    }
+
+    /// Reads a text file after [`Self::check_size`].
+    pub(crate) fn read_text(file: &std::path::Path) -> Result<String, Self> {
+        Self::check_size(file)?;
+        std::fs::read_to_string(file)
+            .map_err(|source| Self::Io { file: file.to_path_buf(), source })
+    }
+
+    /// Refuses a (tracks x steps) grid larger than [`MAX_TRACK_CELLS`].
+    pub(crate) fn check_cells(
+        file: &std::path::Path,
+        place: &str,
+        tracks: usize,
+        steps: usize,
+    ) -> Result<(), Self> {
+        let cells = (tracks as u64).saturating_mul(steps as u64);
+        if cells > MAX_TRACK_CELLS {
+            return Err(Self::TooLarge {
+                file: file.to_path_buf(),
+                place: place.to_string(),
+                what: "track x time-step cells",
+                count: cells,
+                limit: MAX_TRACK_CELLS,
+            });
+        }
+        Ok(())
+    }
+
+    /// A non-finite number is an error naming its place.
+    pub(crate) fn finite(
+        file: &std::path::Path,
+        place: impl Fn() -> String,
+        v: f64,
+    ) -> Result<f64, Self> {
+        if v.is_finite() {
+            Ok(v)
+        } else {
+            Err(Self::NonFinite { file: file.to_path_buf(), place: place(), value: v })
+        }
+    }
+
     pub(crate) fn content(
         file: &std::path::Path,
         place: impl Into<String>,

@@ -23,4 +23,4 @@ pub use av2_motion::{EGO_TRACK, default_size, import_av2_motion};
 #[cfg(feature = "av2")]
 pub use av2_sensor::{import_av2_sensor, sensor_category};
 pub use commonroad::{choose_ego, import_commonroad};
-pub use error::ImportError;
+pub use error::{ImportError, MAX_FILE_BYTES, MAX_ROWS, MAX_TRACK_CELLS};

@@ -115,7 +115,11 @@ pub(crate) fn build_map(file: &Path, raw: RawMap) -> Result<BuiltMap, ImportErro
             ImportError::content(file, format!("lane {}", l.id), "lane id does not fit in 32 bits")
         })?;
         if id32.insert(l.id, id).is_some() {
-            return Err(ImportError::content(file, format!("lane {}", l.id), "duplicate lane id"));
+            return Err(ImportError::DuplicateId {
+                file: file.to_path_buf(),
+                place: format!("lane {}", l.id),
+                id: l.id.to_string(),
+            });
         }
     }
     let resolve = |place: String, r: u64| -> Result<Option<LaneId>, ImportError> {

@@ -7,6 +7,7 @@
 #![deny(missing_docs)]
 
 pub mod batch;
+pub mod checkpoint;
 pub mod data;
 pub mod loss;
 pub mod openloop;
@@ -32,6 +33,55 @@ pub enum ModelError {
         /// The file or folder.
         path: std::path::PathBuf,
         /// What did not match.
+        reason: String,
+    },
+    /// A checkpoint file is truncated, not a burnpack file, or declares more than it holds.
+    #[error("{}: corrupt checkpoint: {reason}", path.display())]
+    CheckpointCorrupt {
+        /// The file.
+        path: std::path::PathBuf,
+        /// What is wrong.
+        reason: String,
+    },
+    /// A checkpoint does not match the model its `meta.json` describes: a tensor of another
+    /// shape, a missing tensor, or the other planner's weights.
+    #[error("{}: checkpoint does not match the model: {reason}", path.display())]
+    CheckpointMismatch {
+        /// The file.
+        path: std::path::PathBuf,
+        /// Burn's message (it names the tensor).
+        reason: String,
+    },
+    /// A checkpoint folder of another format version.
+    #[error("{}: checkpoint format version {found}, this build reads {expected}", path.display())]
+    CheckpointVersion {
+        /// The `meta.json`.
+        path: std::path::PathBuf,
+        /// The version in the file.
+        found: u32,
+        /// The version this build reads.
+        expected: u32,
+    },
+    /// `meta.json` is not valid JSON for a checkpoint's metadata.
+    #[error("{}:{line}:{column}: {reason}", path.display())]
+    CheckpointMeta {
+        /// The `meta.json`.
+        path: std::path::PathBuf,
+        /// 1-based line.
+        line: usize,
+        /// 1-based column.
+        column: usize,
+        /// The parser's message.
+        reason: String,
+    },
+    /// A model size in `meta.json` out of the bounds a checkpoint may declare.
+    #[error("{}: {field}: {reason}", path.display())]
+    CheckpointConfig {
+        /// The `meta.json`.
+        path: std::path::PathBuf,
+        /// The field, e.g. `config.plantf.dim`.
+        field: String,
+        /// What is wrong.
         reason: String,
     },
     /// A configuration cannot be used.

@@ -3,10 +3,10 @@
 //! likely mode and returns global trajectories.
 
 use crate::batch::{raster_batch, vector_batch};
+use crate::checkpoint::load_module;
 use crate::plantf::PlanTfOutput;
 use crate::train::{PlannerKind, TrainConfig, read_meta};
 use crate::{ModelError, PlanTf, RasterCnn};
-use burn::module::Module;
 use burn::prelude::*;
 use rayon::prelude::*;
 use soe_features::{EgoFrame, SceneView, build_raster, build_vector};
@@ -46,17 +46,11 @@ impl LearnedPlanner {
         let cfg = meta.config;
         let device = crate::cpu_device();
         let file = dir.join("model.bpk");
-        let ck = |e: burn::store::RecordError| ModelError::Checkpoint {
-            path: file.clone(),
-            reason: e.to_string(),
-        };
         let net = match cfg.planner {
             PlannerKind::Raster => {
-                Net::Raster(cfg.raster_cnn.init(&device).try_load_file(&file).map_err(ck)?)
+                Net::Raster(load_module(|| cfg.raster_cnn.init(&device), &file)?)
             }
-            PlannerKind::Plantf => {
-                Net::PlanTf(cfg.plantf.init(&device).try_load_file(&file).map_err(ck)?)
-            }
+            PlannerKind::Plantf => Net::PlanTf(load_module(|| cfg.plantf.init(&device), &file)?),
         };
         Ok(Self { name: name.into(), cfg, net, device })
     }

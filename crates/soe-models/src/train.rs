@@ -156,10 +156,23 @@ pub fn read_meta(dir: &Path) -> Result<CheckpointMeta, ModelError> {
     let p = dir.join("meta.json");
     let text = std::fs::read_to_string(&p)
         .map_err(|e| ModelError::Checkpoint { path: p.clone(), reason: e.to_string() })?;
-    serde_json::from_str(&text).map_err(|e| ModelError::Checkpoint {
-        path: p,
-        reason: format!("not a checkpoint's meta.json: {e}"),
-    })
+    let meta: CheckpointMeta =
+        serde_json::from_str(&text).map_err(|e| ModelError::CheckpointMeta {
+            path: p.clone(),
+            line: e.line(),
+            column: e.column(),
+            reason: format!("not a checkpoint's meta.json: {e}"),
+        })?;
+    let expected = crate::checkpoint::CHECKPOINT_FORMAT_VERSION;
+    if meta.format_version != expected {
+        return Err(ModelError::CheckpointVersion {
+            path: p,
+            found: meta.format_version,
+            expected,
+        });
+    }
+    crate::checkpoint::check_model_config(&meta.config, &p)?;
+    Ok(meta)
 }
 
 fn loss_of_raster(model: &RasterCnn, b: Batch) -> (Tensor<1>, Tensor<3>, Tensor<3>) {
@@ -324,12 +337,11 @@ fn run_epochs<M: Module + Clone>(
                 reason: "the run folder holds a run with another configuration".into(),
             });
         }
-        let ck = |e: burn::store::RecordError, f: &str| ModelError::Checkpoint {
-            path: dir.join(f),
-            reason: e.to_string(),
-        };
-        model =
-            init(cfg, dev).try_load_file(dir.join("model.bpk")).map_err(|e| ck(e, "model.bpk"))?;
+        let ck =
+            |e: burn::store::RecordError, f: &str| crate::checkpoint::record_error(&dir.join(f), e);
+        model = crate::checkpoint::load_module(|| init(cfg, dev), &dir.join("model.bpk"))?;
+        crate::checkpoint::check_burnpack(&dir.join("optim.bpk"))?;
+        crate::checkpoint::check_burnpack(&dir.join("sched.bpk"))?;
         optim = optimizer(&model, &cfg.optim)
             .load(dir.join("optim.bpk"))
             .map_err(|e| ck(e, "optim.bpk"))?;
@@ -396,7 +408,11 @@ fn run_epochs<M: Module + Clone>(
             &model,
             &optim,
             &sched,
-            &CheckpointMeta { format_version: 1, config: cfg.clone(), report: report.clone() },
+            &CheckpointMeta {
+                format_version: crate::checkpoint::CHECKPOINT_FORMAT_VERSION,
+                config: cfg.clone(),
+                report: report.clone(),
+            },
         )?;
         on_epoch(&report);
         reports.push(report);

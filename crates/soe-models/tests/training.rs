@@ -122,7 +122,8 @@ fn broken_checkpoints_are_errors_that_name_the_file() {
     std::fs::write(&model, &full[..full.len() / 2]).unwrap();
     let err = LearnedPlanner::load(&ep, "x").unwrap_err();
     assert!(
-        matches!(err, ModelError::Checkpoint { .. }) && err.to_string().contains("model.bpk"),
+        matches!(err, ModelError::CheckpointCorrupt { .. })
+            && err.to_string().contains("model.bpk"),
         "{err}"
     );
     // A model of another size.
@@ -131,7 +132,11 @@ fn broken_checkpoints_are_errors_that_name_the_file() {
     let meta = std::fs::read_to_string(&meta_path).unwrap();
     std::fs::write(&meta_path, meta.replace("\"head_hidden\": 16", "\"head_hidden\": 32")).unwrap();
     let err = LearnedPlanner::load(&ep, "x").unwrap_err();
-    assert!(err.to_string().contains("model.bpk"), "{err}");
+    assert!(
+        matches!(err, ModelError::CheckpointMismatch { .. })
+            && err.to_string().contains("model.bpk"),
+        "{err}"
+    );
     // Missing metadata.
     std::fs::remove_file(&meta_path).unwrap();
     let err = LearnedPlanner::load(&ep, "x").unwrap_err();

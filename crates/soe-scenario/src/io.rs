@@ -26,6 +26,18 @@ pub enum FormatError {
         /// The I/O error.
         source: std::io::Error,
     },
+    /// The file is larger than any scenario this build reads; refused before it is read.
+    #[error("{}: {size} bytes is more than the {limit}-byte limit for {what}", path.display())]
+    TooLarge {
+        /// The file.
+        path: PathBuf,
+        /// What the file was to be read as.
+        what: &'static str,
+        /// Its size in bytes.
+        size: u64,
+        /// The limit in bytes.
+        limit: u64,
+    },
     /// The text is not valid RON for this type (syntax, wrong type, unknown or missing field).
     #[error("{}:{line}:{col}: {reason}", path.display())]
     Parse {
@@ -109,9 +121,23 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
     std::fs::rename(&tmp, path)
 }
 
+/// Largest scenario or SimLog file read, bytes (the largest real scenarios are a few MB; a
+/// 150-step log with hundreds of agents stays under 100 MB). Memory for a load is a small
+/// multiple of the file size, so this bounds it; RON has no declared counts to check.
+pub const MAX_FILE_BYTES: u64 = 512 * 1024 * 1024;
+
 fn read(path: &Path) -> Result<String, FormatError> {
-    std::fs::read_to_string(path)
-        .map_err(|source| FormatError::Read { path: path.to_path_buf(), source })
+    let io = |source| FormatError::Read { path: path.to_path_buf(), source };
+    let size = std::fs::metadata(path).map_err(io)?.len();
+    if size > MAX_FILE_BYTES {
+        return Err(FormatError::TooLarge {
+            path: path.to_path_buf(),
+            what: "a scenario-format file",
+            size,
+            limit: MAX_FILE_BYTES,
+        });
+    }
+    std::fs::read_to_string(path).map_err(io)
 }
 
 fn save<T: Serialize>(value: &T, path: &Path) -> Result<(), FormatError> {

@@ -34,6 +34,9 @@ pub enum InvalidKind {
     LengthMismatch,
     /// An index or count out of range.
     OutOfRange,
+    /// A polygon whose boundary crosses itself (a bow tie): its area and containment are
+    /// meaningless.
+    SelfIntersecting,
 }
 
 /// One validation problem.
@@ -133,10 +136,68 @@ impl Checker {
                 ok = false;
             }
         }
-        if ok && signed_area2(pts).abs() <= 1e-9 {
+        if !ok {
+            return;
+        }
+        // Crossing first: a symmetric bow tie also has zero signed area.
+        if let Some((i, j)) = first_self_crossing(pts) {
+            self.push(
+                InvalidKind::SelfIntersecting,
+                loc,
+                format!(
+                    "edge {i} ({i}->{}) crosses edge {j} ({j}->{})",
+                    i + 1,
+                    (j + 1) % pts.len()
+                ),
+            );
+        } else if signed_area2(pts).abs() <= 1e-9 {
             self.push(InvalidKind::DegeneratePolyline, loc, "polygon has zero area");
         }
     }
+}
+
+/// The first pair of non-adjacent edges `(i, j)`, `i < j`, of a closed polygon that cross
+/// properly (each edge has the other's end points strictly on opposite sides). Touching and
+/// collinear overlaps are not reported: real map polygons have them where rings are stitched.
+/// A sweep over the edges sorted by their smallest x, so a polygon of thousands of points
+/// costs about n log n plus the pairs whose x ranges overlap.
+pub fn first_self_crossing(pts: &[Point]) -> Option<(usize, usize)> {
+    let n = pts.len();
+    if n < 4 {
+        return None;
+    }
+    let edge = |i: usize| (pts[i], pts[(i + 1) % n]);
+    let mut order: Vec<usize> = (0..n).collect();
+    let min_x = |i: usize| {
+        let (a, b) = edge(i);
+        a.x.min(b.x)
+    };
+    order.sort_by(|&a, &b| min_x(a).total_cmp(&min_x(b)).then(a.cmp(&b)));
+    let orient = |p: Point, q: Point, r: Point| (q - p).perp_dot(r - p);
+    let mut best: Option<(usize, usize)> = None;
+    for (k, &i) in order.iter().enumerate() {
+        let (a, b) = edge(i);
+        let max_x = a.x.max(b.x);
+        for &j in &order[k + 1..] {
+            let (c, d) = edge(j);
+            if c.x.min(d.x) > max_x {
+                break;
+            }
+            let adjacent = i.abs_diff(j) == 1 || i.abs_diff(j) == n - 1;
+            if adjacent {
+                continue;
+            }
+            let (d1, d2) = (orient(c, d, a), orient(c, d, b));
+            let (d3, d4) = (orient(a, b, c), orient(a, b, d));
+            if d1 * d2 < 0.0 && d3 * d4 < 0.0 {
+                let pair = (i.min(j), i.max(j));
+                if best.is_none_or(|b| pair < b) {
+                    best = Some(pair);
+                }
+            }
+        }
+    }
+    best
 }
 
 /// Validates a map on its own.
@@ -448,4 +509,38 @@ pub fn validate_scenario(s: &Scenario) -> Vec<ValidationError> {
         c.finite(|| "mission_goal".to_string(), &[("x", g.x), ("y", g.y), ("heading", g.heading)]);
     }
     c.errors
+}
+
+#[cfg(test)]
+mod tests {
+    use super::first_self_crossing;
+    use crate::geometry::Point;
+
+    fn pts(v: &[(f64, f64)]) -> Vec<Point> {
+        v.iter().map(|&(x, y)| Point::new(x, y)).collect()
+    }
+
+    #[test]
+    fn crossings_are_found_and_simple_rings_pass() {
+        // Bow tie: edges 0 and 2 cross.
+        assert_eq!(
+            first_self_crossing(&pts(&[(0., 0.), (2., 2.), (2., 0.), (0., 2.)])),
+            Some((0, 2))
+        );
+        // Square, also with its first point repeated at the end (a closed ring).
+        let sq = [(0., 0.), (1., 0.), (1., 1.), (0., 1.)];
+        assert_eq!(first_self_crossing(&pts(&sq)), None);
+        let mut closed = sq.to_vec();
+        closed.push((0., 0.));
+        assert_eq!(first_self_crossing(&pts(&closed)), None);
+        // A concave L and a ring touching itself at a vertex are not crossings.
+        let l = [(0., 0.), (2., 0.), (2., 1.), (1., 1.), (1., 2.), (0., 2.)];
+        assert_eq!(first_self_crossing(&pts(&l)), None);
+        let touch = [(0., 0.), (2., 0.), (1., 1.), (2., 2.), (0., 2.), (1., 1.)];
+        assert_eq!(first_self_crossing(&pts(&touch)), None);
+        // A figure eight far along a long ring: found past the sweep's x pruning.
+        let mut long: Vec<(f64, f64)> = (0..200).map(|i| (i as f64, 0.0)).collect();
+        long.extend([(200., 0.), (210., 10.), (210., 0.), (200., 10.), (0., 10.)]);
+        assert!(first_self_crossing(&pts(&long)).is_some());
+    }
 }

@@ -131,12 +131,13 @@ fn all_kinds() -> Vec<InvalidKind> {
         NonPositiveSize,
         LengthMismatch,
         OutOfRange,
+        SelfIntersecting,
     ];
     for k in &v {
         match k {
             UnsupportedVersion | NonFinite | NonMonotonicTime | IrregularTime | EmptyPolyline
             | DegeneratePolyline | DanglingId | DuplicateId | NonPositiveSize | LengthMismatch
-            | OutOfRange => {}
+            | OutOfRange | SelfIntersecting => {}
         }
     }
     v

@@ -137,6 +137,16 @@ fn empty_polyline() {
 }
 
 #[test]
+fn self_intersecting_polygon() {
+    expect_invalid(
+        "self_intersecting_polygon.ron",
+        InvalidKind::SelfIntersecting,
+        "map.crosswalks[0].polygon",
+        "edge 0 (0->1) crosses edge 2 (2->3)",
+    );
+}
+
+#[test]
 fn degenerate_polyline() {
     expect_invalid(
         "degenerate_polyline.ron",
@@ -312,7 +322,7 @@ fn every_file_differs_from_the_valid_control_by_a_small_edit() {
         .filter(|p| p.extension().is_some_and(|x| x == "ron"))
         .collect();
     names.sort();
-    assert_eq!(names.len(), 19);
+    assert_eq!(names.len(), 20);
     for p in names {
         let text = std::fs::read_to_string(&p).unwrap();
         let lines: Vec<&str> = text.lines().collect();

@@ -30,6 +30,14 @@ pub struct SimConfig {
     pub vehicle: VehicleParameters,
     /// The controller that executes the plan.
     pub controller: EgoController,
+    /// Longest wall-clock time the planner may take for one scenario at one step; a scenario
+    /// whose planning takes longer fails with the time in its `SimFailure`. `None` (nuPlan's
+    /// default here, and [`SimConfig::nuplan`]'s): no deadline, so that results never depend
+    /// on the machine's speed or load. A batch call is allowed `deadline x batch size`; when
+    /// it takes longer, each of its scenarios is planned alone and timed, and those over the
+    /// deadline fail. The deadline is checked when the planner returns: a planner that never
+    /// returns is not interrupted.
+    pub step_deadline: Option<std::time::Duration>,
 }
 
 /// How the ego executes a plan.
@@ -67,6 +75,7 @@ impl SimConfig {
             min_horizon_s: 8.0,
             vehicle: VehicleParameters::pacifica(),
             controller: EgoController::TwoStage(TwoStageController::nuplan()),
+            step_deadline: None,
         }
     }
 }
@@ -221,6 +230,47 @@ fn panic_message(p: &(dyn std::any::Any + Send)) -> String {
     }
 }
 
+/// Calls the planner for a batch under the step deadline (see [`SimConfig::step_deadline`]):
+/// a batch over `deadline x inputs` is planned again input by input, and the inputs whose
+/// own call is over the deadline fail.
+fn call_planner_timed(
+    planner: &mut dyn Planner,
+    inputs: &[PlannerInput<'_>],
+    deadline: Option<std::time::Duration>,
+) -> Vec<Result<Trajectory, PlannerError>> {
+    let Some(limit) = deadline else { return call_planner(planner, inputs) };
+    let t0 = std::time::Instant::now();
+    let out = call_planner(planner, inputs);
+    let took = t0.elapsed();
+    let n = u32::try_from(inputs.len()).unwrap_or(u32::MAX);
+    if took <= limit.saturating_mul(n) {
+        return out;
+    }
+    let over = |took: std::time::Duration| {
+        PlannerError::new(format!(
+            "planner took {:.1} ms for one step, over the step deadline of {:.1} ms",
+            took.as_secs_f64() * 1e3,
+            limit.as_secs_f64() * 1e3
+        ))
+    };
+    if inputs.len() == 1 {
+        return vec![Err(over(took))];
+    }
+    inputs
+        .iter()
+        .map(|inp| {
+            let t0 = std::time::Instant::now();
+            let r = call_planner(planner, std::slice::from_ref(inp)).pop();
+            let took = t0.elapsed();
+            match r {
+                _ if took > limit => Err(over(took)),
+                Some(r) => r,
+                None => Err(PlannerError::new("planner returned no result")),
+            }
+        })
+        .collect()
+}
+
 /// Calls the planner for a batch; a panic is retried input by input so that only the
 /// scenarios whose planning panics fail.
 fn call_planner(
@@ -316,7 +366,9 @@ pub fn simulate_batch(
                     }
                 })
                 .collect();
-            for (slot, res) in active.iter().zip(call_planner(planner, &inputs)) {
+            for (slot, res) in
+                active.iter().zip(call_planner_timed(planner, &inputs, cfg.step_deadline))
+            {
                 results[*slot] = Some(res);
             }
         }

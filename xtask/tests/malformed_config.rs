@@ -1,0 +1,80 @@
+//! `cargo xtask pipeline --config F.ron` refuses every malformed config of the corpus
+//! (`tests/malformed/config/`) before any work starts, naming the file and the place: the
+//! line:column of a syntax or type error, the key that is unknown, missing or out of range.
+//! `PipelineConfig` lives in the xtask binary and reports through anyhow, so the error kind is
+//! asserted by its message (the parser's category) rather than an enum variant.
+#![allow(clippy::unwrap_used, clippy::expect_used)] // tests may panic on broken fixtures
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn corpus(case: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../tests/malformed/config").join(case)
+}
+
+/// Runs the pipeline on `case`; returns stderr after checking that it failed fast, wrote
+/// nothing and named the file.
+fn refused(case: &str) -> String {
+    let cfg = corpus(case);
+    let out_dir = std::env::temp_dir().join(format!("soe-config-{}-{case}", std::process::id()));
+    let t0 = std::time::Instant::now();
+    let out = Command::new(env!("CARGO_BIN_EXE_xtask"))
+        .args(["pipeline", "--profile", "tiny", "--config"])
+        .arg(&cfg)
+        .arg("--out")
+        .arg(&out_dir)
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr).into_owned();
+    assert!(!out.status.success(), "{case} was accepted: {stderr}");
+    assert!(t0.elapsed().as_secs() < 30, "{case}: refused only after {:?}", t0.elapsed());
+    assert!(!out_dir.join("tiny").join("results.json").exists(), "{case}: results written");
+    let cfg_text = cfg.display().to_string();
+    assert!(stderr.contains(&cfg_text), "{case}: stderr does not name {cfg_text}: {stderr}");
+    stderr
+}
+
+/// 1-based line of the first line holding `needle` in the case file.
+fn line_of(case: &str, needle: &str) -> usize {
+    let text = std::fs::read_to_string(corpus(case)).unwrap();
+    text.lines().position(|l| l.contains(needle)).unwrap() + 1
+}
+
+#[test]
+fn unknown_key_is_named_with_its_line() {
+    let e = refused("unknown_key.ron");
+    assert!(e.contains("Unexpected field named `btach`") || e.contains("btach"), "{e}");
+    assert!(e.contains(&format!("{}:", line_of("unknown_key.ron", "btach"))), "{e}");
+}
+
+#[test]
+fn a_config_for_another_version_is_refused() {
+    // PipelineConfig has no version field: a `format_version` key (a config written for a
+    // later, versioned layout) is an unknown key at its line.
+    let e = refused("other_version.ron");
+    assert!(e.contains("format_version"), "{e}");
+    assert!(e.contains(&format!("{}:", line_of("other_version.ron", "format_version"))), "{e}");
+}
+
+#[test]
+fn wrong_type_is_named_with_its_line() {
+    let e = refused("wrong_type.ron");
+    assert!(e.contains(&format!("{}:", line_of("wrong_type.ron", "seeds"))), "{e}");
+    assert!(e.to_lowercase().contains("expected"), "{e}");
+}
+
+#[test]
+fn truncated_and_missing_fields_are_refused() {
+    let e = refused("truncated.ron");
+    assert!(e.to_lowercase().contains("unexpected end") || e.contains("Expected"), "{e}");
+    let e = refused("missing_field.ron");
+    assert!(e.contains("select_mode"), "{e}");
+}
+
+#[test]
+fn values_serde_cannot_check_are_named() {
+    let e = refused("bad_split.ron");
+    assert!(e.contains("select_split") && e.contains("trian"), "{e}");
+    let e = refused("zero_batch.ron");
+    assert!(e.contains("batch must be positive"), "{e}");
+}
