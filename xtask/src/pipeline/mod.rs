@@ -445,7 +445,7 @@ fn run_stages(ctx: &mut Ctx, planners: &[Learned], manifest: &serde_json::Value)
     out.baselines = experiments::baselines(ctx)?;
     results::write(ctx, &out)?;
     results::print_tables(ctx, &out);
-    let index = crate::report::write_report(&ctx.root)?;
-    println!("report: {}", index.display());
+    // write_report prints where the page is and what it holds.
+    crate::report::write_report(&ctx.root)?;
     Ok(())
 }
