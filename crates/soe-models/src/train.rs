@@ -286,7 +286,6 @@ pub fn train(
     std::fs::create_dir_all(run)
         .map_err(|e| ModelError::Checkpoint { path: run.to_path_buf(), reason: e.to_string() })?;
     let dev = crate::cpu_device().autodiff();
-    dev.seed(cfg.seed);
     match cfg.planner {
         PlannerKind::Raster => run_epochs(
             cfg,
@@ -311,6 +310,9 @@ pub fn train(
     }
 }
 
+/// Serialises seeding and weight initialisation (see `run_epochs`).
+static INIT_LOCK: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
 #[allow(clippy::too_many_arguments)]
 fn run_epochs<M: Module + Clone>(
     cfg: &TrainConfig,
@@ -324,6 +326,13 @@ fn run_epochs<M: Module + Clone>(
 ) -> Result<Vec<EpochReport>, ModelError> {
     let steps_per_epoch = train_data.len().div_ceil(cfg.batch_size.max(1));
     let total = steps_per_epoch * cfg.epochs.max(1);
+    // Burn's CPU random source is one per process: seed it and draw the initial weights under
+    // a lock, so that runs trained side by side each start from their own seed's weights.
+    let init = |cfg: &TrainConfig, dev: &Device| {
+        let _only_me = INIT_LOCK.lock().unwrap_or_else(|e| e.into_inner());
+        dev.seed(cfg.seed);
+        init(cfg, dev)
+    };
     let mut model = init(cfg, dev);
     let mut optim = optimizer(&model, &cfg.optim);
     let mut sched = scheduler(&cfg.optim, total).map_err(ModelError::Config)?;
