@@ -8,7 +8,7 @@ use super::results::{
 use super::{Ctx, TrainedRun, matrix_stage, mode_of, select_stage};
 use crate::train::Learned;
 use anyhow::{Context, Result};
-use soe_compose::{FailureSets, Schedule};
+use soe_compose::{FailureSets, Schedule, ScoreMatrix};
 use soe_scenario::AgentMode;
 use std::collections::BTreeMap;
 
@@ -261,28 +261,41 @@ pub fn planner_results(ctx: &mut Ctx, p: Learned, runs: &[TrainedRun]) -> Result
         None
     };
 
-    // selection robustness: select on train-val, test on val
-    let robustness = if cfg.selection_robustness && sel_split != "train-val" {
-        let tv = select_stage(ctx, &format!("robust-select {name}"), runs, "train-val", sel_mode)?;
-        let tv_models: Vec<Checkpoint> = tv.iter().map(|(_, c)| c.clone()).collect();
-        let (tv_matrix, _) = matrix_stage(
-            ctx,
-            &format!("robust-compose {name}"),
-            &tv_models,
-            "train-val",
-            sel_mode,
-            cfg.period,
-        )?;
+    // selection robustness: the pair chosen on train-val (held-out scenarios of the training
+    // distribution) against the pair chosen on val itself (the paper's best case), both
+    // scored on val
+    let robustness = if cfg.selection_robustness {
+        let choose = |ctx: &mut Ctx, split: &str| -> Result<(Vec<Checkpoint>, ScoreMatrix)> {
+            if split == sel_split {
+                return Ok((models.clone(), matrix.clone()));
+            }
+            let sel =
+                select_stage(ctx, &format!("robust-select {name} {split}"), runs, split, sel_mode)?;
+            let ms: Vec<Checkpoint> = sel.iter().map(|(_, c)| c.clone()).collect();
+            let (mx, _) = matrix_stage(
+                ctx,
+                &format!("robust-compose {name} {split}"),
+                &ms,
+                split,
+                sel_mode,
+                cfg.period,
+            )?;
+            Ok((ms, mx))
+        };
+        let (tv_models, tv_matrix) = choose(ctx, "train-val")?;
+        let (v_models, v_matrix) = choose(ctx, "val")?;
         let (ta, tb) = tv_matrix.best_pair().context("robustness: fewer than two models")?;
+        let (va, vb) = v_matrix.best_pair().context("robustness: fewer than two models")?;
         let on_val = ctx.stage(
             &format!("robust-test {name}"),
-            &[Item::new(soe(&tv_models[ta], &tv_models[tb], cfg.period), sel_split, sel_mode)],
+            &[Item::new(soe(&tv_models[ta], &tv_models[tb], cfg.period), "val", sel_mode)],
         )?;
         Some(Robustness {
             train_val_choice: (tv_models[ta].name.clone(), tv_models[tb].name.clone()),
             train_val_score: tv_matrix.means[ta][tb],
             test_score_train_val_selected: on_val[0].mean(),
-            test_score_val_selected: matrix.means[best.a][best.b],
+            val_choice: (v_models[va].name.clone(), v_models[vb].name.clone()),
+            test_score_val_selected: v_matrix.means[va][vb],
             train_val_matrix: tv_matrix.means.clone(),
             train_val_names: tv_matrix.names.clone(),
         })

@@ -74,6 +74,8 @@ pub struct Robustness {
     pub train_val_choice: (String, String),
     pub train_val_score: f64,
     pub test_score_train_val_selected: f64,
+    /// The pair chosen on val itself.
+    pub val_choice: (String, String),
     pub test_score_val_selected: f64,
     pub train_val_names: Vec<String>,
     pub train_val_matrix: Vec<Vec<f64>>,
@@ -301,6 +303,20 @@ pub fn print_tables(ctx: &Ctx, r: &Results) {
                 .map(|s| format!("n={}: {:.2} ({})", s.n, 100.0 * s.score, signed(s.theta)))
                 .collect();
             println!("n sweep of the best pair: {}", cells.join(", "));
+        }
+        if let Some(rb) = &pr.robustness {
+            println!(
+                "selection robustness on val: pair chosen on train-val ({}, {}) {:.2}, pair chosen on val ({}, {}) {:.2}",
+                rb.train_val_choice.0,
+                rb.train_val_choice.1,
+                100.0 * rb.test_score_train_val_selected,
+                rb.val_choice.0,
+                rb.val_choice.1,
+                100.0 * rb.test_score_val_selected
+            );
+        }
+        if let Some(t) = &pr.triples {
+            println!("triples under round robin: {} scored", t.len());
         }
         for f in &pr.failure_sets {
             let cells: Vec<String> = f
