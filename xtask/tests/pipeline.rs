@@ -243,3 +243,75 @@ fn stats_reads_any_square_matrix_and_names_the_bad_place() {
     assert!(err.contains("m.csv") && err.contains("line 3, column 3"), "{err}");
     let _ = std::fs::remove_dir_all(d);
 }
+
+#[test]
+fn the_papers_experiments_run_and_agree_with_their_matrices() {
+    // Three seeds, so that ordered triples exist; every experiment switched on.
+    let d = fresh("experiments");
+    let cfg = d.join("three.ron");
+    std::fs::write(
+        &cfg,
+        r#"(seeds: 3, select_split: "train-val", select_mode: "nr", period: 2, curve_seeds: 1,
+            test_splits: ["val", "test"], baselines: ["log"], n_sweep: [2, 3],
+            n_sweep_all_pairs: true, triples: true, same_run_ablation: true,
+            selection_robustness: true, batch: 128,
+            stats: (resamples: 200, permutations: 500, level: 0.95, seed: 7))"#,
+    )
+    .unwrap();
+    let cfg_arg = cfg.to_string_lossy().into_owned();
+    pipeline(&d, &["--planner", "raster", "--config", &cfg_arg]);
+    let r: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(d.join("tiny/results.json")).unwrap()).unwrap();
+    let p = &r["planners"]["raster"];
+    let names: Vec<&str> =
+        p["models"].as_array().unwrap().iter().map(|v| v.as_str().unwrap()).collect();
+    let m = |a: usize, b: usize| p["matrix"][a][b].as_f64().unwrap();
+    let idx = |n: &str| names.iter().position(|x| *x == n).unwrap();
+    // Triples: all 3 * 2 * 1 orders, theta against the best of the three single models.
+    let triples = p["triples"].as_array().unwrap();
+    assert_eq!(triples.len(), 6);
+    for t in triples {
+        let e: Vec<usize> =
+            t["experts"].as_array().unwrap().iter().map(|v| idx(v.as_str().unwrap())).collect();
+        assert_eq!(e.len(), 3);
+        assert!(e[0] != e[1] && e[1] != e[2] && e[0] != e[2]);
+        let best = e.iter().map(|&i| m(i, i)).fold(f64::MIN, f64::max);
+        let theta = t["theta"].as_f64().unwrap();
+        assert!((theta - (t["score"].as_f64().unwrap() - best)).abs() < 1e-12);
+    }
+    // The sweep's n = 2 row is the matrix's chosen cell; its lambda is the matrix's lambda.
+    let s2 = &p["n_sweep"][0];
+    assert_eq!(s2["n"], 2);
+    assert!(
+        (s2["lambda"].as_f64().unwrap() - p["stats"]["lambda"].as_f64().unwrap()).abs() < 1e-12
+    );
+    // Robustness: the train-val choice is the best off-diagonal cell of its matrix.
+    let rb = &p["robustness"];
+    let tv = rb["train_val_matrix"].as_array().unwrap();
+    let tvn: Vec<&str> =
+        rb["train_val_names"].as_array().unwrap().iter().map(|v| v.as_str().unwrap()).collect();
+    let (mut best, mut at) = (f64::MIN, (0, 0));
+    for (a, row) in tv.iter().enumerate() {
+        for (b, v) in row.as_array().unwrap().iter().enumerate() {
+            if a != b && v.as_f64().unwrap() > best {
+                (best, at) = (v.as_f64().unwrap(), (a, b));
+            }
+        }
+    }
+    assert_eq!(rb["train_val_choice"][0].as_str().unwrap(), tvn[at.0]);
+    assert_eq!(rb["train_val_choice"][1].as_str().unwrap(), tvn[at.1]);
+    assert!((rb["train_val_score"].as_f64().unwrap() - best).abs() < 1e-12);
+    assert!(rb["val_choice"][0].is_string() && rb["test_score_val_selected"].is_f64());
+    // Ablation: a square matrix over the best epochs of run 0.
+    let ab = &p["ablation"];
+    let k = ab["names"].as_array().unwrap().len();
+    assert!(k >= 2 && ab["matrix"].as_array().unwrap().len() == k);
+    assert!(
+        ab["names"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .all(|n| n.as_str().unwrap().starts_with("raster-s0e"))
+    );
+    let _ = std::fs::remove_dir_all(d);
+}
