@@ -222,11 +222,7 @@ fn read_rows(file: &Path) -> Result<(Vec<Row>, Option<String>), ImportError> {
     match decoded {
         Ok(r) => r,
         Err(p) => {
-            let why = p
-                .downcast_ref::<&str>()
-                .map(|s| s.to_string())
-                .or_else(|| p.downcast_ref::<String>().cloned())
-                .unwrap_or_else(|| "decoder panicked".into());
+            let why = soe_scenario::panic_message(&*p).unwrap_or_else(|| "decoder panicked".into());
             Err(ImportError::Malformed {
                 file: file.to_path_buf(),
                 format: "parquet",

@@ -131,11 +131,8 @@ impl Table {
         let batches = match decoded {
             Ok(r) => r?,
             Err(p) => {
-                let why = p
-                    .downcast_ref::<&str>()
-                    .map(|s| s.to_string())
-                    .or_else(|| p.downcast_ref::<String>().cloned())
-                    .unwrap_or_else(|| "decoder panicked".into());
+                let why =
+                    soe_scenario::panic_message(&*p).unwrap_or_else(|| "decoder panicked".into());
                 return Err(malformed("record batches".into(), &why));
             }
         };

@@ -116,11 +116,7 @@ pub fn load_module<M: Module>(init: impl FnOnce() -> M, path: &Path) -> Result<M
     match loaded {
         Ok(r) => r.map_err(|e| record_error(path, e)),
         Err(p) => {
-            let why = p
-                .downcast_ref::<&str>()
-                .map(|s| s.to_string())
-                .or_else(|| p.downcast_ref::<String>().cloned())
-                .unwrap_or_else(|| "unknown panic".into());
+            let why = soe_scenario::panic_message(&*p).unwrap_or_else(|| "unknown panic".into());
             Err(ModelError::CheckpointCorrupt {
                 path: path.to_path_buf(),
                 reason: format!("the loader panicked: {why}"),

@@ -221,13 +221,7 @@ impl<'a> Run<'a> {
 }
 
 fn panic_message(p: &(dyn std::any::Any + Send)) -> String {
-    if let Some(s) = p.downcast_ref::<&str>() {
-        (*s).to_string()
-    } else if let Some(s) = p.downcast_ref::<String>() {
-        s.clone()
-    } else {
-        "unknown panic payload".to_string()
-    }
+    soe_scenario::panic_message(p).unwrap_or_else(|| "unknown panic payload".to_string())
 }
 
 /// Calls the planner for a batch under the step deadline (see [`SimConfig::step_deadline`]):
