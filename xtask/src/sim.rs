@@ -45,11 +45,23 @@ pub struct SimArgs {
 
 /// Loads every scenario of a file or folder; the first bad file stops with its error.
 pub fn load_scenarios(path: &Path) -> Result<Vec<Scenario>> {
+    load_files(&scenario_files(path)?)
+}
+
+/// The scenario files of a file or folder; none is an error naming the path.
+pub fn scenario_files(path: &Path) -> Result<Vec<PathBuf>> {
     let files = io::scenario_files(path)?;
     if files.is_empty() {
         bail!("{}: no .ron scenario files", path.display());
     }
-    files.iter().map(|f| io::load_scenario(f).map_err(anyhow::Error::from)).collect()
+    Ok(files)
+}
+
+/// Loads scenario files in parallel; on failure, the error of the first bad file in order.
+pub fn load_files(files: &[PathBuf]) -> Result<Vec<Scenario>> {
+    use rayon::prelude::*;
+    let loaded: Vec<_> = files.par_iter().map(|f| io::load_scenario(f)).collect();
+    loaded.into_iter().map(|r| r.map_err(anyhow::Error::from)).collect()
 }
 
 /// One summary row per simulated scenario.
@@ -194,11 +206,7 @@ pub fn simulate_with(
         }
         Source::Files(files) => {
             for chunk in files.chunks(batch) {
-                let loaded = chunk
-                    .iter()
-                    .map(|f| io::load_scenario(f).map_err(anyhow::Error::from))
-                    .collect::<Result<Vec<_>>>()?;
-                run_chunk(&loaded)?;
+                run_chunk(&load_files(chunk)?)?;
             }
         }
     }
@@ -215,10 +223,7 @@ pub fn simulate_with(
 }
 
 pub fn run(a: &SimArgs) -> Result<()> {
-    let files = io::scenario_files(&a.scenarios)?;
-    if files.is_empty() {
-        bail!("{}: no .ron scenario files", a.scenarios.display());
-    }
+    let files = scenario_files(&a.scenarios)?;
     let (rows, scores) = simulate_to(Source::Files(&files), &a.planner, a.mode, &a.out, a.batch)?;
     let failed = rows.iter().filter(|r| r.failed).count();
     println!(

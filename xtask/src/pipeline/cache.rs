@@ -249,10 +249,7 @@ pub struct SplitData {
 
 fn load_chunk(files: &[PathBuf]) -> Result<(Vec<Scenario>, Vec<MapIndex>)> {
     use rayon::prelude::*;
-    let scenarios = files
-        .par_iter()
-        .map(|f| io::load_scenario(f).map_err(anyhow::Error::from))
-        .collect::<Result<Vec<_>>>()?;
+    let scenarios = crate::sim::load_files(files)?;
     let maps = scenarios.par_iter().map(|s| MapIndex::new(&s.map)).collect();
     Ok((scenarios, maps))
 }
@@ -260,10 +257,7 @@ fn load_chunk(files: &[PathBuf]) -> Result<(Vec<Scenario>, Vec<MapIndex>)> {
 impl SplitData {
     /// Opens a split folder, loading it whole when it is at most `resident_bytes` of files.
     pub fn load(dir: &Path, resident_bytes: u64) -> Result<Self> {
-        let files = io::scenario_files(dir)?;
-        if files.is_empty() {
-            bail!("{}: no .ron scenario files", dir.display());
-        }
+        let files = crate::sim::scenario_files(dir)?;
         let mut bytes = 0u64;
         for f in &files {
             bytes += std::fs::metadata(f).with_context(|| format!("{}", f.display()))?.len();

@@ -25,8 +25,8 @@ const REPORT_SCENARIO: u64 = 300 << 10;
 
 /// Bytes the run under `root` is estimated to still write.
 pub fn estimate(profile: &str, cfg: &PipelineConfig, planners: usize, root: &Path) -> Result<u64> {
+    let world = SynthConfig::profile(profile)?;
     let count = |split: Split| -> Result<u64> {
-        let world = SynthConfig::profile(profile)?;
         Ok(ScenarioType::CHALLENGE.iter().map(|t| world.splits.of(split).count(*t) as u64).sum())
     };
     let mut bytes = 0u64;

@@ -149,40 +149,21 @@ impl Ctx {
             // Items are independent and each is deterministic on its own, so they run
             // `jobs` at a time: one evaluation alone leaves the cores half idle (small tensor
             // ops, per-step simulation), two keep them busy.
-            let next = std::sync::atomic::AtomicUsize::new(0);
-            let results: std::sync::Mutex<Vec<(usize, Result<Record>)>> = Default::default();
             let (store, splits) = (&self.store, &self.splits);
-            std::thread::scope(|sc| {
-                for _ in 0..self.jobs.clamp(1, todo.len()) {
-                    sc.spawn(|| {
-                        loop {
-                            let i = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-                            let Some(&k) = todo.get(i) else { break };
-                            let item = &items[k];
-                            let rec = splits
-                                .get(&item.split)
-                                .context("split cache")
-                                .and_then(|data| store.evaluate(item, data))
-                                .with_context(|| {
-                                    format!(
-                                        "{name}: {} on {} ({})",
-                                        item.policy.name(),
-                                        item.split,
-                                        item.mode
-                                    )
-                                });
-                            b.inc(1);
-                            if let Ok(mut r) = results.lock() {
-                                r.push((k, rec));
-                            }
-                        }
+            let results = in_parallel(self.jobs, &todo, |k| {
+                let item = &items[k];
+                let rec = splits
+                    .get(&item.split)
+                    .context("split cache")
+                    .and_then(|data| store.evaluate(item, data))
+                    .with_context(|| {
+                        format!("{name}: {} on {} ({})", item.policy.name(), item.split, item.mode)
                     });
-                }
-            });
+                b.inc(1);
+                rec
+            })
+            .with_context(|| format!("{name}: a worker panicked"))?;
             b.finish_and_clear();
-            let mut results =
-                results.into_inner().map_err(|_| anyhow::anyhow!("{name}: a worker panicked"))?;
-            results.sort_by_key(|(k, _)| *k);
             for (k, rec) in results {
                 out[k] = Some(rec?);
             }
@@ -192,6 +173,35 @@ impl Ctx {
         }
         Ok(out.into_iter().flatten().collect())
     }
+}
+
+/// Runs `work(k)` for every `k` of `todo`, `jobs` at a time, and returns `(k, result)` in the
+/// order of `todo`. Items must be independent (evaluations, training runs): each is
+/// deterministic on its own, so the results do not depend on `jobs`.
+fn in_parallel<T: Send>(
+    jobs: usize,
+    todo: &[usize],
+    work: impl Fn(usize) -> T + Sync,
+) -> Result<Vec<(usize, T)>> {
+    let next = std::sync::atomic::AtomicUsize::new(0);
+    let results: std::sync::Mutex<Vec<(usize, T)>> = Default::default();
+    std::thread::scope(|sc| {
+        for _ in 0..jobs.clamp(1, todo.len().max(1)) {
+            sc.spawn(|| {
+                loop {
+                    let i = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                    let Some(&k) = todo.get(i) else { break };
+                    let r = work(k);
+                    if let Ok(mut all) = results.lock() {
+                        all.push((i, r));
+                    }
+                }
+            });
+        }
+    });
+    let mut results = results.into_inner().map_err(|_| anyhow::anyhow!("a worker panicked"))?;
+    results.sort_by_key(|(i, _)| *i);
+    Ok(results.into_iter().map(|(i, r)| (todo[i], r)).collect())
 }
 
 /// One trained run's checkpoints and per-epoch reports.
@@ -237,47 +247,31 @@ fn train_stage(ctx: &Ctx, planner: Learned) -> Result<Vec<TrainedRun>> {
         let b = bar(epochs, format!("train {}", kind.name()));
         // Seeds train `jobs` at a time: one run keeps barely more than one core busy (small
         // tensor ops), and each run is bit-exact whatever else the pool is doing.
-        let next = std::sync::atomic::AtomicUsize::new(0);
-        let failures: std::sync::Mutex<Vec<anyhow::Error>> = Default::default();
-        std::thread::scope(|sc| {
-            for _ in 0..ctx.jobs.clamp(1, todo.len()) {
-                sc.spawn(|| {
-                    loop {
-                        let i = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-                        let Some(&k) = todo.get(i) else { break };
-                        let (seed, cfg, run) = &plan[k];
-                        let done = soe_models::train::last_epoch(run).unwrap_or(0);
-                        b.inc(done as u64);
-                        let r = soe_models::train(cfg, &tr, &va, run, |r| {
-                            b.inc(1);
-                            b.suspend(|| {
-                                println!(
-                                    "  {} seed {seed} epoch {:>2}: loss {:.3} val {:.3} ADE {:.2} m OLS {:.3} ({:.0} samples/s)",
-                                    kind.name(),
-                                    r.epoch,
-                                    r.train_loss,
-                                    r.val_loss,
-                                    r.val_ade,
-                                    r.val_ols,
-                                    r.samples_per_s
-                                )
-                            });
-                        })
-                        .with_context(|| {
-                            format!("training {} seed {seed} in {}", kind.name(), run.display())
-                        });
-                        if let (Err(e), Ok(mut f)) = (r, failures.lock()) {
-                            f.push(e);
-                        }
-                    }
+        let trained = in_parallel(ctx.jobs, &todo, |k| {
+            let (seed, cfg, run) = &plan[k];
+            let done = soe_models::train::last_epoch(run).unwrap_or(0);
+            b.inc(done as u64);
+            soe_models::train(cfg, &tr, &va, run, |r| {
+                b.inc(1);
+                b.suspend(|| {
+                    println!(
+                        "  {} seed {seed} epoch {:>2}: loss {:.3} val {:.3} ADE {:.2} m OLS {:.3} ({:.0} samples/s)",
+                        kind.name(),
+                        r.epoch,
+                        r.train_loss,
+                        r.val_loss,
+                        r.val_ade,
+                        r.val_ols,
+                        r.samples_per_s
+                    )
                 });
-            }
-        });
+            })
+            .with_context(|| format!("training {} seed {seed} in {}", kind.name(), run.display()))
+        })
+        .context("training: a worker panicked")?;
         b.finish_and_clear();
-        let failures =
-            failures.into_inner().map_err(|_| anyhow::anyhow!("training: a worker panicked"))?;
-        if let Some(e) = failures.into_iter().next() {
-            return Err(e);
+        for (_, r) in trained {
+            r?;
         }
     }
     if waiting {
