@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Writes the valid bases (valid/) and the hand-made malformed text inputs of this corpus.
 
-Each malformed file is a valid base with one edit; tests/tests/malformed.rs names the edit and
+Each malformed file is a valid base with one edit; tests/tests/malformed/ (one module per loader) names the edit and
 the exact error it must give. Binary cases (parquet, feather, burnpack) are built by the tests
 from the fixtures in tests/src/fixtures.rs. Run from this folder: python3 make_corpus.py
 """
