@@ -16,6 +16,10 @@ pub struct GenArgs {
     /// Profile: tiny, default or paper.
     #[arg(long, default_value = "default")]
     pub profile: String,
+    /// A world config in RON (a `SynthConfig`: seed, per-split and per-family counts, test
+    /// shift) used instead of `--profile`, e.g. to generate a few families only.
+    #[arg(long, conflicts_with = "profile")]
+    pub config: Option<PathBuf>,
     /// Output folder (splits, manifest.json).
     #[arg(long)]
     pub out: PathBuf,
@@ -25,7 +29,15 @@ pub struct GenArgs {
 }
 
 pub fn run(a: &GenArgs) -> Result<()> {
-    let cfg = SynthConfig::profile(&a.profile)?;
+    let cfg = match &a.config {
+        Some(path) => {
+            let text = std::fs::read_to_string(path)
+                .with_context(|| format!("reading world config {}", path.display()))?;
+            SynthConfig::from_ron(&text)
+                .with_context(|| format!("world config {}", path.display()))?
+        }
+        None => SynthConfig::profile(&a.profile)?,
+    };
     let t0 = std::time::Instant::now();
     let manifest = generate(&cfg, &a.out)?;
     println!(

@@ -397,6 +397,16 @@ impl Expert {
                         if m.s_front < o0 - 1.0 || m.s_rear > o0 + cf.o_out {
                             return false;
                         }
+                        // Privileged: a driver standing at its stop line (a red light) or at
+                        // its yield line for this very conflict waits; fearing it would
+                        // deadlock both. Once it moves the timing test below applies.
+                        let they_yield =
+                            net.conflicts[cf.other].iter().any(|c| c.other == seg && c.yields);
+                        let waiting =
+                            m.s_front < o0 + 0.5 || (they_yield && m.s_front < o0 + cf.o_in - 0.3);
+                        if m.v < 0.5 && waiting {
+                            return false;
+                        }
                         let len = m.s_front - m.s_rear;
                         let m_in = travel_time(o0 + cf.o_in - m.s_front, m.v, 1.5, m.v.max(10.0));
                         let m_out = m_in + (cf.o_out - cf.o_in + len) / m.v.max(1.5);

@@ -14,7 +14,7 @@ use std::collections::BTreeMap;
 use std::path::Path;
 
 /// Changes whenever the same config would produce different bytes.
-pub const GENERATOR_VERSION: &str = "soe-synth 0.1.0 (world 1)";
+pub const GENERATOR_VERSION: &str = "soe-synth 0.1.0 (world 2)";
 
 /// The id of a scenario: `<split>-<type>-<index>`.
 pub fn scenario_id(split: Split, family: ScenarioType, index: usize) -> String {

@@ -1,7 +1,7 @@
 //! Families set at signalised junctions: starting to go straight, left across oncoming
-//! traffic, or right; standing in a queue at a red light.
+//! traffic, or right.
 
-use super::{FamilyParams, MIN_T0, Setup, attempt, dense, ego_distance, ego_world, vehicle_bodies};
+use super::{FamilyParams, MIN_T0, Setup, attempt, brisk, dense, ego_world, vehicle_bodies};
 use crate::SynthError;
 use crate::expert::ExpertStyle;
 use crate::maps::junction::{JunctionOpts, build_junction, random_junction_spec};
@@ -11,7 +11,7 @@ use crate::world::signals::SignalPlan;
 use crate::world::spawn::TrafficSpec;
 use crate::world::{EGO, World};
 use soe_scenario::geometry::angle_diff;
-use soe_scenario::{AgentType, MapIndex, Scenario, ScenarioType, TurnType};
+use soe_scenario::{MapIndex, Scenario, ScenarioType, TurnType};
 use std::f64::consts::PI;
 
 fn movements(smap: &SynthMap) -> Vec<Movement> {
@@ -99,15 +99,19 @@ pub fn straight_ok(w: &World) -> bool {
     entering_ok(w, TurnType::Straight, 1.0)
 }
 
-/// Oncoming vehicles: moving, heading against the ego's, within `d` m.
+/// Oncoming vehicles: moving, heading against the ego's, within `d` m of the centre of the
+/// recorded sensor range (so that the log shows them).
 pub fn oncoming(w: &World, d: f64) -> usize {
     let e = &w.ego.state;
+    let cp = EGO.center_pose(e.pose);
+    let sensor = cp.point() + cp.direction() * crate::record::SENSOR_AHEAD;
     vehicle_bodies(w)
         .iter()
         .filter(|b| {
             b.speed() > 1.0
                 && angle_diff(b.pose.heading, e.pose.heading + PI).abs() < 0.5
-                && b.pose.point().distance(e.pose.point()) < d
+                && b.pose.point().distance(sensor) < d
+                && b.pose.point().distance(e.pose.point()) < 85.0
         })
         .count()
 }
@@ -115,8 +119,7 @@ pub fn oncoming(w: &World, d: f64) -> usize {
 /// The left family's t0 test: starting the left turn, moving, with oncoming traffic.
 pub fn left_ok(w: &World) -> bool {
     // Within the recorded sensor range (with a margin), so the log shows them.
-    entering_ok(w, TurnType::Left, 0.5)
-        && oncoming(w, crate::record::SENSOR_RANGE + crate::record::SENSOR_AHEAD - 8.0) > 0
+    entering_ok(w, TurnType::Left, 0.5) && oncoming(w, crate::record::SENSOR_RANGE - 4.0) > 0
 }
 
 /// The right family's t0 test: starting the right turn, moving.
@@ -136,8 +139,9 @@ pub fn starting_straight_traffic_light_intersection_traversal(
             ego_lanes: None,
             crosswalk_p: 0.6,
         };
-        let style = ExpertStyle::draw(rng);
-        let green_at = rng.range(-6.0, 12.0);
+        // Mostly from a stop at the line as the light turns green, or rolling up to it.
+        let style = brisk(ExpertStyle::draw(rng), rng);
+        let green_at = rng.range(6.0, 16.0);
         let pick = |_: &SynthMap, m: &Movement| m.turn == TurnType::Straight;
         let sc = scene(
             rng,
@@ -229,49 +233,5 @@ pub fn starting_right_turn(rng: &mut Rng, p: &FamilyParams) -> Result<Scenario, 
             &|_, _, _, _| {},
         )?;
         Ok(Setup::new(sc.world, right_ok, MIN_T0, 400))
-    })
-}
-
-/// Vehicles of any speed whose box is within `d` m of the ego.
-pub fn vehicles_around(w: &World, d: f64) -> usize {
-    vehicle_bodies(w)
-        .iter()
-        .filter(|b| b.agent_type == AgentType::Vehicle && ego_distance(w, b) < d)
-        .count()
-}
-
-/// The stationary family's t0 test: standing with more than 6 vehicles within 8 m.
-pub fn stationary_ok(w: &World) -> bool {
-    w.ego.state.vx.abs() < 0.1 && vehicles_around(w, 7.7) >= 7
-}
-
-/// `stationary_in_traffic`: standing in a queue at a red light among many vehicles.
-pub fn stationary_in_traffic(rng: &mut Rng, p: &FamilyParams) -> Result<Scenario, SynthError> {
-    attempt(ScenarioType::StationaryInTraffic, rng, p, |rng, p| {
-        let o =
-            JunctionOpts { four_way: true, lanes: (2, 3), ego_lanes: Some(3), crosswalk_p: 0.4 };
-        let style = ExpertStyle::draw(rng);
-        let green_at = rng.range(24.0, 34.0);
-        let pick = |smap: &SynthMap, m: &Movement| {
-            let Layout::Junction { arms, .. } = &smap.layout else { return false };
-            let ap = &arms[m.from_arm].approach;
-            m.turn == TurnType::Straight && ap.len() >= 3 && ap[1] == m.from_lane
-        };
-        let queue = |rng: &mut Rng, smap: &SynthMap, mv: &Movement, t: &mut TrafficSpec| {
-            let Layout::Junction { arms, .. } = &smap.layout else { return };
-            let idx = MapIndex::new(&smap.map);
-            let near: Vec<_> = arms[mv.from_arm]
-                .approach
-                .iter()
-                .chain(&arms[mv.from_arm].exit)
-                .filter_map(|l| idx.seg_idx(*l))
-                .collect();
-            for f in t.inflow.iter_mut().filter(|f| near.contains(&f.0)) {
-                f.1 = dense(p, rng.range(0.35, 0.55));
-            }
-            t.initial_extra_gap = Some(rng.range(2.0, 8.0) / p.shift.density_scale);
-        };
-        let sc = scene(rng, p, &o, "synth_queue", &pick, (110.0, 160.0), green_at, style, &queue)?;
-        Ok(Setup::new(sc.world, stationary_ok, MIN_T0, 450))
     })
 }

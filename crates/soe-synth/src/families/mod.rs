@@ -22,6 +22,7 @@ use crate::world::bodies::Body;
 use crate::world::net::Net;
 use crate::world::signals::SignalPlan;
 use crate::world::spawn::{TrafficSpec, populate};
+use crate::world::vehicles::Script;
 use crate::world::{EGO, World};
 use soe_scenario::shapes::ConvexShape;
 use soe_scenario::{AgentType, EgoState, LaneId, Scenario, ScenarioType, SegIdx};
@@ -49,6 +50,10 @@ pub(crate) struct Setup {
     pub min_t0: usize,
     /// Latest t0 before the draw is given up, world steps.
     pub max_t0: usize,
+    /// Seconds after t0 at which every [`Script::Crawl`] still open-ended (`until` infinite)
+    /// ends: a slow lead or pack that speeds up inside the window, at a time fixed
+    /// relative to t0 rather than to the world clock.
+    pub release_after: Option<f64>,
 }
 
 impl Setup {
@@ -59,8 +64,38 @@ impl Setup {
         min_t0: usize,
         max_t0: usize,
     ) -> Self {
-        Self { world, condition: Box::new(condition), min_t0, max_t0 }
+        Self { world, condition: Box::new(condition), min_t0, max_t0, release_after: None }
     }
+
+    /// Ends the open-ended crawls `secs` after t0.
+    pub fn releasing(mut self, secs: f64) -> Self {
+        self.release_after = Some(secs);
+        self
+    }
+}
+
+/// An open-ended crawl at `v` m/s, to be ended by [`Setup::releasing`].
+pub(crate) fn crawl_until_released(v: f64) -> Script {
+    Script::Crawl { v, until: f64::INFINITY }
+}
+
+/// Ends the open-ended crawls at world time `t`.
+fn release_crawls(w: &mut World, t: f64) {
+    for veh in &mut w.vehicles {
+        if let Script::Crawl { until, .. } = &mut veh.script {
+            if until.is_infinite() {
+                *until = t;
+            }
+        }
+    }
+}
+
+/// A driver who pulls away briskly (1.4-2.1 m/s^2, under nuPlan's 2.4 m/s^2 comfort bound):
+/// people leave queues, lights and slow leads faster than IDM's 1 m/s^2, which is where a
+/// rule-based follower loses progress.
+pub(crate) fn brisk(mut style: ExpertStyle, rng: &mut Rng) -> ExpertStyle {
+    style.a_max = rng.range(1.6, 2.2);
+    style
 }
 
 /// Earliest t0: 3 s of warm-up, then the 2.1 s of history.
@@ -86,7 +121,10 @@ fn run(mut setup: Setup, ty: ScenarioType) -> Result<Scenario, String> {
             Some(t) if w.step + 1 >= t + soe_scenario::builder::SCENARIO_ITERATIONS => break,
             Some(_) => {}
             None if w.step >= setup.min_t0 && (setup.condition)(w) && w.no_overlap() => {
-                t0 = Some(w.step)
+                t0 = Some(w.step);
+                if let Some(d) = setup.release_after {
+                    release_crawls(w, w.t() + d);
+                }
             }
             None if w.step >= setup.max_t0 => {
                 return Err(format!("situation not reached by step {}", w.step));

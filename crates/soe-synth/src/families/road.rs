@@ -2,7 +2,8 @@
 //! lane changes, dense multi-lane traffic, pickup/drop-off areas, zebra crossings, curves.
 
 use super::{
-    FamilyParams, MIN_T0, Setup, attempt, dense, ego_distance, ego_lead, ego_world, vehicle_bodies,
+    FamilyParams, MIN_T0, Setup, attempt, brisk, crawl_until_released, dense, ego_distance,
+    ego_lead, ego_world, vehicle_bodies,
 };
 use crate::SynthError;
 use crate::expert::{ExpertStyle, LaneChangeRequest};
@@ -109,7 +110,7 @@ fn place_lead(
     v: f64,
     v_cap: f64,
     script: Script,
-) -> Result<(), String> {
+) -> Result<usize, String> {
     let w = &mut sc.world;
     let route = super::segs(&w.net, &sc.lanes)?;
     let dims = kind.dims(rng);
@@ -118,7 +119,7 @@ fn place_lead(
     let s = sc.s_ego + EGO.front_length + ahead + dims.0 / 2.0;
     let i = try_add(w, kind, dims, route, s, v, driver, 1.0).ok_or("lead does not fit")?;
     w.vehicles[i].script = script;
-    Ok(())
+    Ok(i)
 }
 
 /// A dense pack around the ego: vehicles at `spacing` along every forward lane within two
@@ -156,7 +157,8 @@ fn place_pack(
             let mut driver = kind.driver(rng);
             driver.headway = rng.range(0.55, 0.9);
             driver.s0 = rng.range(1.5, 2.5);
-            driver.v_cap = v_pack * rng.range(0.99, 1.03);
+            // Slow until released after t0, then up to the limit (the jam clears).
+            let v_crawl = v_pack * rng.range(0.99, 1.03);
             let ahead_of_ego = j == ego_lane && k > 0;
             let s = if ahead_of_ego {
                 // The ego's lane ahead keeps the gaps of soe-sim's reactive IDM agents (1 m +
@@ -172,7 +174,14 @@ fn place_pack(
                 let jitter = if j == ego_lane { own } else { rng.range(-1.5, 1.5) };
                 sc.s_ego + EGO.rear_axle_to_center() + f64::from(k) * spacing + jitter
             };
-            let _ = try_add(&mut sc.world, kind, dims, route.clone(), s, v, driver, 0.8);
+            let a_lead = rng.range(1.8, 2.3);
+            if let Some(i) = try_add(&mut sc.world, kind, dims, route.clone(), s, v, driver, 0.8) {
+                let veh = &mut sc.world.vehicles[i];
+                veh.script = crawl_until_released(v_crawl);
+                if ahead_of_ego {
+                    veh.driver.a_max = a_lead;
+                }
+            }
         }
     }
     Ok(())
@@ -193,7 +202,7 @@ fn inner_lane(_: &mut Rng, spec: &RoadSpec, n: usize) -> usize {
 /// `following_lane_with_lead`: > 3.5 m/s behind a moving lead (> 3.5 m/s) closer than 7.5 m.
 pub fn following_lane_with_lead(rng: &mut Rng, p: &FamilyParams) -> Result<Scenario, SynthError> {
     attempt(ScenarioType::FollowingLaneWithLead, rng, p, |rng, p| {
-        let mut style = ExpertStyle::draw(rng);
+        let mut style = brisk(ExpertStyle::draw(rng), rng);
         style.headway = rng.range(0.6, 0.85);
         style.min_gap = rng.range(2.6, 3.2);
         let o = RoadOpts::plain((1, 3), (8.3, 13.9));
@@ -209,10 +218,13 @@ pub fn following_lane_with_lead(rng: &mut Rng, p: &FamilyParams) -> Result<Scena
             (0.08, 0.25),
             &none,
         )?;
+        // A slow lead that speeds up to the limit a few seconds into the window.
         let cap = rng.range(4.6, 6.5);
         let ahead = rng.range(12.0, 25.0);
-        place_lead(&mut sc, rng, Kind::Car, ahead, cap, cap, Script::None)?;
-        Ok(Setup::new(sc.world, following_ok, MIN_T0, 350))
+        let i = place_lead(&mut sc, rng, Kind::Car, ahead, cap, 40.0, crawl_until_released(cap))?;
+        sc.world.vehicles[i].driver.a_max = rng.range(1.8, 2.3);
+        let release = rng.range(0.5, 3.0);
+        Ok(Setup::new(sc.world, following_ok, MIN_T0, 350).releasing(release))
     })
 }
 
@@ -224,16 +236,19 @@ pub fn following_ok(w: &World) -> bool {
 /// `behind_long_vehicle`: 3-10 m behind a vehicle longer than 8 m in the same lane.
 pub fn behind_long_vehicle(rng: &mut Rng, p: &FamilyParams) -> Result<Scenario, SynthError> {
     attempt(ScenarioType::BehindLongVehicle, rng, p, |rng, p| {
-        let mut style = ExpertStyle::draw(rng);
+        let mut style = brisk(ExpertStyle::draw(rng), rng);
         style.headway = rng.range(0.7, 1.0);
         style.min_gap = rng.range(2.8, 3.4);
         let o = RoadOpts::plain((1, 3), (11.1, 16.7));
         let mut sc =
             road_scene(rng, p, &o, "synth_truck", any_lane, style, 8.0, 90.0, (0.08, 0.25), &none)?;
+        // A slow truck that picks up speed (an empty box truck: 1.1-1.5 m/s^2) in the window.
         let cap = rng.range(5.5, 8.5);
         let ahead = rng.range(15.0, 30.0);
-        place_lead(&mut sc, rng, Kind::Long, ahead, cap, cap, Script::None)?;
-        Ok(Setup::new(sc.world, long_vehicle_ok, MIN_T0, 350))
+        let i = place_lead(&mut sc, rng, Kind::Long, ahead, cap, 40.0, crawl_until_released(cap))?;
+        sc.world.vehicles[i].driver.a_max = rng.range(1.1, 1.5);
+        let release = rng.range(0.5, 3.0);
+        Ok(Setup::new(sc.world, long_vehicle_ok, MIN_T0, 350).releasing(release))
     })
 }
 
@@ -245,7 +260,7 @@ pub fn long_vehicle_ok(w: &World) -> bool {
 /// `stopping_with_lead`: decelerating behind a lead that is closer than 6 m.
 pub fn stopping_with_lead(rng: &mut Rng, p: &FamilyParams) -> Result<Scenario, SynthError> {
     attempt(ScenarioType::StoppingWithLead, rng, p, |rng, p| {
-        let mut style = ExpertStyle::draw(rng);
+        let mut style = brisk(ExpertStyle::draw(rng), rng);
         style.headway = rng.range(0.6, 0.85);
         style.min_gap = rng.range(2.8, 3.4);
         let o = RoadOpts::plain((1, 3), (8.3, 13.9));
@@ -255,12 +270,14 @@ pub fn stopping_with_lead(rng: &mut Rng, p: &FamilyParams) -> Result<Scenario, S
         let halt = Script::Halt {
             from: rng.range(9.0, 14.0),
             decel: rng.range(2.2, 3.0),
-            dwell: rng.range(3.0, 9.0),
+            // Short enough that the lead pulls away again inside the window.
+            dwell: rng.range(1.0, 3.0),
             since: None,
             done: false,
         };
         let ahead = rng.range(10.0, 20.0);
-        place_lead(&mut sc, rng, Kind::Car, ahead, cap, cap, halt)?;
+        let i = place_lead(&mut sc, rng, Kind::Car, ahead, cap, cap, halt)?;
+        sc.world.vehicles[i].driver.a_max = rng.range(1.8, 2.3);
         Ok(Setup::new(sc.world, stopping_ok, MIN_T0, 350))
     })
 }
@@ -274,15 +291,19 @@ pub fn stopping_ok(w: &World) -> bool {
 /// `low_magnitude_speed`: 0.3-1.2 m/s with low acceleration, behind a crawling lead.
 pub fn low_magnitude_speed(rng: &mut Rng, p: &FamilyParams) -> Result<Scenario, SynthError> {
     attempt(ScenarioType::LowMagnitudeSpeed, rng, p, |rng, p| {
-        let style = ExpertStyle::draw(rng);
+        let style = brisk(ExpertStyle::draw(rng), rng);
         let o = RoadOpts::plain((1, 3), (8.3, 13.9));
         let mut sc =
             road_scene(rng, p, &o, "synth_crawl", any_lane, style, 6.0, 90.0, (0.08, 0.25), &none)?;
-        let crawl = Script::Crawl { v: rng.range(0.55, 1.0), until: rng.range(24.0, 34.0) };
+        // The crawl ends a few seconds into the window and the lead pulls away.
+        let crawl = crawl_until_released(rng.range(0.55, 1.0));
         let kind = if rng.chance(0.3) { Kind::Long } else { Kind::Car };
         let ahead = rng.range(25.0, 45.0);
-        place_lead(&mut sc, rng, kind, ahead, 0.8, 15.0, crawl)?;
-        Ok(Setup::new(sc.world, low_speed_ok, MIN_T0, 300))
+        let i = place_lead(&mut sc, rng, kind, ahead, 0.8, 15.0, crawl)?;
+        let a_lead = if kind == Kind::Long { rng.range(1.1, 1.5) } else { rng.range(1.8, 2.3) };
+        sc.world.vehicles[i].driver.a_max = a_lead;
+        let release = rng.range(0.5, 3.0);
+        Ok(Setup::new(sc.world, low_speed_ok, MIN_T0, 300).releasing(release))
     })
 }
 
@@ -419,12 +440,12 @@ pub fn vehicles_near(w: &World, d: f64, v_min: f64) -> usize {
 pub fn near_multiple_vehicles(rng: &mut Rng, p: &FamilyParams) -> Result<Scenario, SynthError> {
     attempt(ScenarioType::NearMultipleVehicles, rng, p, |rng, p| {
         let style = ExpertStyle::draw(rng);
-        let mut o = RoadOpts::plain((4, 4), (11.1, 13.9));
+        let mut o = RoadOpts::plain((4, 4), (13.9, 16.7));
         o.bwd = (2, 3);
         o.curvy = if rng.chance(0.5) { Curvy::Straight } else { Curvy::Gentle };
         let middle =
             |rng: &mut Rng, _: &RoadSpec, n: usize| 1 + rng.index(n.saturating_sub(2).max(1));
-        let mut style = style;
+        let mut style = brisk(style, rng);
         style.headway = rng.range(1.0, 1.4);
         style.min_gap = rng.range(2.8, 3.4);
         let packed = |rng: &mut Rng, t: &mut TrafficSpec| {
@@ -435,24 +456,66 @@ pub fn near_multiple_vehicles(rng: &mut Rng, p: &FamilyParams) -> Result<Scenari
         };
         let mut sc =
             road_scene(rng, p, &o, "synth_dense", middle, style, 30.0, 12.0, (0.45, 0.7), &packed)?;
-        let ego_lane = {
-            let here = sc.world.ego.expert.current_seg().ok_or("ego off its path")?;
-            let id = sc.world.net.index.segments[here].id;
-            (0..n_forward(&sc.world.net.smap))
-                .find(|&j| chain(&sc.world.net.smap, j).first() == Some(&id))
-                .ok_or("ego lane not found")?
-        };
+        let ego_lane = lane_of_ego(&sc)?;
         let v_pack = rng.range(6.9, 8.5);
         sc.world.ego.state.vx = v_pack;
         let spacing = rng.range(10.0, 11.5);
         place_pack(&mut sc, rng, ego_lane, spacing, v_pack, v_pack)?;
-        Ok(Setup::new(sc.world, near_many_ok, MIN_T0, 400))
+        let release = rng.range(0.5, 3.0);
+        Ok(Setup::new(sc.world, near_many_ok, MIN_T0, 400).releasing(release))
     })
 }
 
 /// The family's t0 test of `near_multiple_vehicles`.
 pub fn near_many_ok(w: &World) -> bool {
     w.ego.state.vx > 6.3 && vehicles_near(w, 7.7, 0.7) >= 7
+}
+
+/// Vehicles of any speed whose box is within `d` m of the ego.
+pub fn vehicles_around(w: &World, d: f64) -> usize {
+    vehicle_bodies(w).iter().filter(|b| ego_distance(w, b) < d).count()
+}
+
+/// The stationary family's t0 test: standing with more than 6 vehicles within 8 m.
+pub fn stationary_ok(w: &World) -> bool {
+    w.ego.state.vx.abs() < 0.1 && vehicles_around(w, 7.7) >= 7
+}
+
+/// `stationary_in_traffic`: standing in a jam on a multi-lane road, packed in on every side;
+/// the jam moves off 1-4 s into the window (its leads and the expert pull away briskly).
+pub fn stationary_in_traffic(rng: &mut Rng, p: &FamilyParams) -> Result<Scenario, SynthError> {
+    attempt(ScenarioType::StationaryInTraffic, rng, p, |rng, p| {
+        let mut o = RoadOpts::plain((3, 4), (11.1, 13.9));
+        o.bwd = (2, 3);
+        o.curvy = if rng.chance(0.5) { Curvy::Straight } else { Curvy::Gentle };
+        let middle =
+            |rng: &mut Rng, _: &RoadSpec, n: usize| 1 + rng.index(n.saturating_sub(2).max(1));
+        let mut style = brisk(ExpertStyle::draw(rng), rng);
+        style.min_gap = rng.range(2.8, 3.4);
+        let jammed = |rng: &mut Rng, t: &mut TrafficSpec| {
+            t.initial_extra_gap = Some(rng.range(0.5, 2.0) / p.shift.density_scale);
+            t.tight = Some(((0.55, 0.95), (1.5, 2.5)));
+            t.long_share = 0.03;
+            t.cyclist_share = 0.0;
+        };
+        let mut sc =
+            road_scene(rng, p, &o, "synth_jam", middle, style, 0.0, 12.0, (0.45, 0.7), &jammed)?;
+        let ego_lane = lane_of_ego(&sc)?;
+        sc.world.ego.state.vx = 0.0;
+        let spacing = rng.range(7.0, 8.0);
+        place_pack(&mut sc, rng, ego_lane, spacing, 0.0, 0.0)?;
+        let release = rng.range(0.5, 3.0);
+        Ok(Setup::new(sc.world, stationary_ok, MIN_T0, 120).releasing(release))
+    })
+}
+
+/// The forward lane index the ego starts in.
+fn lane_of_ego(sc: &RoadScene) -> Result<usize, String> {
+    let here = sc.world.ego.expert.current_seg().ok_or("ego off its path")?;
+    let id = sc.world.net.index.segments[here].id;
+    (0..n_forward(&sc.world.net.smap))
+        .find(|&j| chain(&sc.world.net.smap, j).first() == Some(&id))
+        .ok_or_else(|| "ego lane not found".to_string())
 }
 
 /// `traversing_pickup_dropoff`: driving, not stopped, through a pickup/drop-off area, 20-190 m
