@@ -15,6 +15,7 @@ pub mod optim;
 pub mod perf;
 pub mod plantf;
 pub mod raster_cnn;
+pub mod raster_conv;
 
 pub use plantf::{PlanTf, PlanTfConfig, PlanTfInput, PlanTfOutput};
 pub use raster_cnn::{RasterCnn, RasterCnnConfig};

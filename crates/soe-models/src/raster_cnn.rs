@@ -3,6 +3,7 @@
 //! acceleration join the head because a single raster frame carries no motion of the ego;
 //! GroupNorm replaces BatchNorm).
 
+use crate::raster_conv;
 use burn::nn::conv::{Conv2d, Conv2dConfig};
 use burn::nn::pool::{AdaptiveAvgPool2d, AdaptiveAvgPool2dConfig};
 use burn::nn::{GroupNorm, GroupNormConfig, Linear, LinearConfig, PaddingConfig2d};
@@ -55,8 +56,17 @@ impl ConvBn {
             bn: GroupNormConfig::new(groups(c_out), c_out).init(device),
         }
     }
-    fn forward(&self, x: Tensor<4>) -> Tensor<4> {
-        self.bn.forward(self.conv.forward(x))
+    /// `reference`: Burn's `Conv2d` and `GroupNorm` forwards, for the parity tests.
+    fn forward(&self, x: Tensor<4>, reference: bool) -> Tensor<4> {
+        if reference {
+            return self.bn.forward(self.conv.forward(x));
+        }
+        let y = if self.conv.kernel_size == [1, 1] {
+            raster_conv::conv1x1(x, self.conv.weight.val(), self.conv.stride[0])
+        } else {
+            self.conv.forward(x)
+        };
+        raster_conv::group_norm(y, &self.bn)
     }
 }
 
@@ -78,10 +88,10 @@ impl ResBlock {
             shortcut,
         }
     }
-    fn forward(&self, x: Tensor<4>) -> Tensor<4> {
-        let y = self.b.forward(relu(self.a.forward(x.clone())));
+    fn forward(&self, x: Tensor<4>, reference: bool) -> Tensor<4> {
+        let y = self.b.forward(relu(self.a.forward(x.clone(), reference)), reference);
         let s = match &self.shortcut {
-            Some(c) => c.forward(x),
+            Some(c) => c.forward(x, reference),
             None => x,
         };
         relu(y + s)
@@ -126,9 +136,20 @@ impl RasterCnnConfig {
 impl RasterCnn {
     /// `raster [B, C, H, W]`, `ego [B, 2]` -> poses `[B, steps, 3]` (x, y, heading).
     pub fn forward(&self, raster: Tensor<4>, ego: Tensor<2>) -> Tensor<3> {
-        let mut x = relu(self.stem.forward(raster));
+        self.forward_impl(raster, ego, false)
+    }
+
+    /// `forward` through Burn's `Conv2d` and `GroupNorm` modules only (the formulation before
+    /// `raster_conv`), kept so that tests can check that both compute the same function.
+    #[doc(hidden)]
+    pub fn forward_reference(&self, raster: Tensor<4>, ego: Tensor<2>) -> Tensor<3> {
+        self.forward_impl(raster, ego, true)
+    }
+
+    fn forward_impl(&self, raster: Tensor<4>, ego: Tensor<2>, reference: bool) -> Tensor<3> {
+        let mut x = relu(self.stem.forward(raster, reference));
         for b in &self.blocks {
-            x = b.forward(x);
+            x = b.forward(x, reference);
         }
         let [batch, c, _, _] = x.dims();
         let x = self.pool.forward(x).reshape([batch, c]);
