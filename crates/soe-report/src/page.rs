@@ -263,6 +263,12 @@ fn planner_section(
             mode_label(&p.select_mode)
         );
     }
+    if !p.runs.iter().flat_map(|r| &r.epochs).any(|e| e.val_nr.is_some()) {
+        let _ = writeln!(
+            h,
+            "<p class=\"note\">No per-epoch CL-NR/CL-R curves on <code>val</code>: the val-curves stage did not run (enable it with <code>--with val-curves</code>).</p>"
+        );
+    }
     h.push_str("<h3>Period sweep</h3>\n");
     if p.n_sweep.is_empty() {
         h.push_str("<p class=\"note\">No n sweep in this run.</p>\n");

@@ -185,10 +185,12 @@ pub fn epoch_curves(
                 .label_style(("sans-serif", 11))
                 .draw()
                 .map_err(|x| e(x.to_string()))?;
-            let series: [Series<'_, crate::results::Epoch, Option<f64>>; 3] = [
+            let series: [Series<'_, crate::results::Epoch, Option<f64>>; 5] = [
                 ("open loop (OLS)", RGBColor(27, 158, 119), |p| p.val_ols),
                 (select_label, RGBColor(5, 113, 176), |p| p.cl_select),
                 (other_label, RGBColor(202, 0, 32), |p| p.cl_other),
+                ("val CL-NR", RGBColor(117, 112, 179), |p| p.val_nr),
+                ("val CL-R", RGBColor(230, 120, 0), |p| p.val_r),
             ];
             for (label, colour, get) in series {
                 let pts: Vec<(u32, f64)> = run
@@ -341,6 +343,8 @@ mod tests {
                     val_ols: Some(0.1 * k as f64),
                     cl_select: Some(0.2),
                     cl_other: None,
+                    val_nr: None,
+                    val_r: None,
                 })
                 .collect(),
         }];

@@ -30,6 +30,12 @@ pub struct Epoch {
     pub cl_select: Option<f64>,
     /// Closed-loop score in the other mode (curves stage only).
     pub cl_other: Option<f64>,
+    /// CL-NR on `val` (val-curves stage only).
+    #[serde(default)]
+    pub val_nr: Option<f64>,
+    /// CL-R on `val` (val-curves stage only).
+    #[serde(default)]
+    pub val_r: Option<f64>,
 }
 
 /// One training run (seed).

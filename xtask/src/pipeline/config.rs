@@ -21,6 +21,10 @@ pub struct PipelineConfig {
     pub period: usize,
     /// Runs whose every epoch is also scored in the other mode (the OL/CL curves).
     pub curve_seeds: usize,
+    /// Runs whose every epoch is also scored on `val` in both modes (the learned planners'
+    /// per-epoch closed-loop curves on the paper's Val14 stand-in; `--with val-curves`).
+    #[serde(default)]
+    pub val_curve_seeds: usize,
     /// Splits of the Table-1 results.
     pub test_splits: Vec<String>,
     /// Rule-based baselines in the table.
@@ -52,6 +56,7 @@ impl PipelineConfig {
             // The OL/CL curves in both modes cost 8 evaluations per planner; `--with curves`
             // (and the paper profile) switch them on.
             curve_seeds: 0,
+            val_curve_seeds: 0,
             test_splits: vec!["val".into(), "test".into()],
             baselines: vec!["log".into(), "idm".into(), "pdm".into()],
             n_sweep: vec![2, 3, 4, 5, 6],
@@ -77,6 +82,7 @@ impl PipelineConfig {
                 same_run_ablation: true,
                 selection_robustness: true,
                 curve_seeds: 4,
+                val_curve_seeds: 2,
                 ..base
             },
             other => bail!("unknown profile '{other}' (tiny, default, paper)"),

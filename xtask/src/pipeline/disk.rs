@@ -62,6 +62,7 @@ pub fn estimate(profile: &str, cfg: &PipelineConfig, planners: usize, root: &Pat
     let per_planner = seeds * epochs * EPOCH_CHECKPOINT
         + on_select * select * RECORD_ROW
         + 4 * 2 * test * RECORD_ROW
+        + cfg.val_curve_seeds as u64 * epochs * 2 * count(Split::Val)? * RECORD_ROW
         + 3 * largest_test * (TRACE + REPORT_SCENARIO);
     bytes += planners as u64 * per_planner + cfg.baselines.len() as u64 * 2 * test * RECORD_ROW;
     Ok(bytes)

@@ -72,6 +72,16 @@ pub fn planner_results(ctx: &mut Ctx, p: Learned, runs: &[TrainedRun]) -> Result
     let curve_runs = &runs[..cfg.curve_seeds.min(runs.len())];
     let curves =
         select_stage(ctx, &format!("curves {name}"), curve_runs, sel_split, other(sel_mode))?;
+    // every epoch on val in both modes (val-curves)
+    let vc_runs = &runs[..cfg.val_curve_seeds.min(runs.len())];
+    let (val_nr, val_r) = if vc_runs.is_empty() {
+        (Vec::new(), Vec::new())
+    } else {
+        let nr =
+            select_stage(ctx, &format!("val curves nr {name}"), vc_runs, "val", mode_of("nr"))?;
+        let r = select_stage(ctx, &format!("val curves r {name}"), vc_runs, "val", mode_of("r"))?;
+        (nr, r)
+    };
     let run_results: Vec<RunResult> = runs
         .iter()
         .zip(&selected)
@@ -92,6 +102,8 @@ pub fn planner_results(ctx: &mut Ctx, p: Learned, runs: &[TrainedRun]) -> Result
                     val_ols: rep.val_ols,
                     cl_select: s.score,
                     cl_other: curves.get(i).map(|(c, _)| c[e].score),
+                    val_nr: val_nr.get(i).map(|(c, _)| c[e].score),
+                    val_r: val_r.get(i).map(|(c, _)| c[e].score),
                 })
                 .collect(),
         })

@@ -373,9 +373,10 @@ pub fn run(a: &PipelineArgs) -> Result<()> {
             "robustness" => cfg.selection_robustness = true,
             "sweep-all-pairs" => cfg.n_sweep_all_pairs = true,
             "curves" => cfg.curve_seeds = cfg.curve_seeds.max(2),
+            "val-curves" => cfg.val_curve_seeds = cfg.val_curve_seeds.max(2),
             other => bail!(
                 "--with {other}: unknown experiment \
-                 (curves, triples, ablation, robustness, sweep-all-pairs)"
+                 (curves, val-curves, triples, ablation, robustness, sweep-all-pairs)"
             ),
         }
     }

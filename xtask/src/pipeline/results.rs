@@ -24,6 +24,10 @@ pub struct EpochRow {
     pub cl_select: f64,
     /// Closed-loop score in the other mode (first `curve_seeds` runs only).
     pub cl_other: Option<f64>,
+    /// CL-NR on `val` (first `val_curve_seeds` runs only).
+    pub val_nr: Option<f64>,
+    /// CL-R on `val` (first `val_curve_seeds` runs only).
+    pub val_r: Option<f64>,
 }
 
 #[derive(Debug, Clone, Serialize)]
