@@ -195,8 +195,9 @@ pub fn write_report(run_dir: &Path, anim: &AnimOptions) -> Result<ReportSummary,
             Ok(())
         };
         put("matrix", plots::matrix_heatmap(name, &p.models, &p.matrix)?)?;
-        let sel = format!("closed loop, CL-{}", p.select_mode.to_uppercase());
-        let other = format!("closed loop, CL-{}", if p.select_mode == "nr" { "R" } else { "NR" });
+        let sel = format!("{} CL-{}", p.select_split, p.select_mode.to_uppercase());
+        let other =
+            format!("{} CL-{}", p.select_split, if p.select_mode == "nr" { "R" } else { "NR" });
         put(
             "curves",
             plots::epoch_curves(&format!("{name}: per-epoch scores x100"), &p.runs, &sel, &other)?,

@@ -182,28 +182,19 @@ impl SynthConfig {
     /// A built-in profile: `tiny` (1 per family per split; CI), `default` (16 per family to
     /// train on, 8 in val and test) or `paper` (100 per family in val and test).
     pub fn profile(name: &str) -> Result<Self, SynthError> {
-        let (train, train_val, val, test) = match name {
-            "tiny" => (1, 1, 1, 1),
-            "default" => (16, 4, 8, 8),
-            "paper" => (200, 25, 100, 100),
+        // The profiles are the files in `data/world/`, compiled in, so that a fresh clone and
+        // an installed binary agree and the files stay the documentation of the profiles.
+        let text = match name {
+            "tiny" => include_str!("../../../data/world/tiny.ron"),
+            "default" => include_str!("../../../data/world/default.ron"),
+            "paper" => include_str!("../../../data/world/paper.ron"),
             other => {
                 return Err(SynthError::Config(format!(
                     "unknown profile `{other}` (expected tiny, default or paper)"
                 )));
             }
         };
-        Ok(Self {
-            name: name.to_string(),
-            seed: 0x50E_5E17,
-            splits: SplitSizes {
-                train: FamilyCounts::uniform(train),
-                train_val: FamilyCounts::uniform(train_val),
-                val: FamilyCounts::uniform(val),
-                test: FamilyCounts::uniform(test),
-            },
-            test_shift: Shift::test_default(),
-            max_attempts: default_attempts(),
-        })
+        Self::from_ron(text).map_err(|e| SynthError::Config(format!("data/world/{name}.ron: {e}")))
     }
 
     /// The shift a split is generated with.
@@ -257,6 +248,15 @@ mod tests {
         assert!(d.splits.val.per_family >= 8 && d.splits.test.per_family >= 8);
         let p = SynthConfig::profile("paper").unwrap();
         assert_eq!(p.splits.val.per_family, 100);
+        for cfg in [&tiny, &d, &p] {
+            assert_eq!(cfg.seed, 0x50E_5E17, "{}", cfg.name);
+            assert_eq!(cfg.test_shift, Shift::test_default(), "{}", cfg.name);
+            assert_eq!(cfg.max_attempts, 40, "{}", cfg.name);
+        }
+        assert_eq!(
+            (tiny.name.as_str(), d.name.as_str(), p.name.as_str()),
+            ("tiny", "default", "paper")
+        );
         assert!(SynthConfig::profile("huge").is_err());
     }
 
