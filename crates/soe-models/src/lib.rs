@@ -16,6 +16,7 @@ pub mod perf;
 pub mod plantf;
 pub mod raster_cnn;
 pub mod raster_conv;
+mod raster_infer;
 
 pub use plantf::{PlanTf, PlanTfConfig, PlanTfInput, PlanTfOutput};
 pub use raster_cnn::{RasterCnn, RasterCnnConfig};

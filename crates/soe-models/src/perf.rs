@@ -2,8 +2,9 @@
 //! numbers `benches/torch_models.py` measures for its PyTorch twin, on the same shapes, so that
 //! the Burn/PyTorch ratio is measured in one run. Inputs are synthetic (fixed pseudo-random
 //! values with the padding pattern of `synthetic_plantf`), built once; each timed call runs the
-//! same code as training and `LearnedPlanner` (`forward`, the losses, `clip_global_norm`, the
-//! AdamW groups of `optimizer`). Feature building is timed separately on a real scene.
+//! same code as training and `LearnedPlanner` (RasterCnn's `infer` and PlanTf's `forward` for
+//! inference; `forward`, the losses, `clip_global_norm` and the AdamW groups of `optimizer`
+//! for training). Feature building is timed separately on a real scene.
 
 use crate::loss::{plantf_loss, raster_loss};
 use crate::optim::{clip_global_norm, optimizer};
@@ -153,7 +154,7 @@ pub fn measure(opts: &PerfOptions) -> Vec<PerfRow> {
                     let mut g = Gen(SampleRng::new(3));
                     let (x, e) = (g.f([b, c, s, s], &plain), g.f([b, 2], &plain));
                     let t = timed(opts.warmup, iters(b), || {
-                        black_box(model.forward(x.clone(), e.clone()).into_data());
+                        black_box(model.infer(x.clone(), e.clone()).into_data());
                     });
                     rows.push(row(kind, "infer", b, t));
                 }

@@ -1,5 +1,6 @@
 //! The closed-loop learned planner: loads a checkpoint, builds features for every scenario of
-//! the lockstep batch, runs one forward pass on the plain (non-autodiff) device, takes the most
+//! the lockstep batch, runs one forward pass on the plain (non-autodiff) device (RasterCnn's
+//! `infer`, its buffer-based trunk), takes the most
 //! likely mode and returns global trajectories.
 
 use crate::batch::{raster_batch, vector_batch};
@@ -80,7 +81,7 @@ impl LearnedPlanner {
                     .map(|(r, s)| (r, s.current().map_or([0.0; 2], |e| [e.vx as f32, e.ax as f32])))
                     .collect();
                 let (x, e) = raster_batch(&items, &self.device);
-                let out = m.forward(x, e);
+                let out = m.infer(x, e);
                 let [_, steps, _] = out.dims();
                 (
                     out.into_data()

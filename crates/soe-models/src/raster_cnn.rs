@@ -4,10 +4,12 @@
 //! GroupNorm replaces BatchNorm).
 
 use crate::raster_conv;
+use crate::raster_infer::{Block, ConvLayer, Trunk};
 use burn::nn::conv::{Conv2d, Conv2dConfig};
 use burn::nn::pool::{AdaptiveAvgPool2d, AdaptiveAvgPool2dConfig};
 use burn::nn::{GroupNorm, GroupNormConfig, Linear, LinearConfig, PaddingConfig2d};
 use burn::prelude::*;
+use burn::tensor::TensorData;
 use burn::tensor::activation::relu;
 use serde::{Deserialize, Serialize};
 
@@ -67,6 +69,31 @@ impl ConvBn {
             self.conv.forward(x)
         };
         raster_conv::group_norm(y, &self.bn)
+    }
+
+    /// The parameters as plain buffers for `raster_infer`; `None` if they are not f32.
+    fn layer(&self) -> Option<ConvLayer> {
+        let vals = |t: Tensor<1>| t.into_data().try_into_vec::<f32>().ok();
+        let c_out = self.bn.num_channels;
+        let weight = self.conv.weight.val();
+        let [_, c_in, k, _] = weight.dims();
+        Some(ConvLayer {
+            weight: weight.into_data().try_into_vec::<f32>().ok()?,
+            c_in,
+            c_out,
+            k,
+            stride: self.conv.stride[0],
+            groups: self.bn.num_groups,
+            epsilon: self.bn.epsilon as f32,
+            gamma: match &self.bn.gamma {
+                Some(g) => vals(g.val())?,
+                None => vec![1.0; c_out],
+            },
+            beta: match &self.bn.beta {
+                Some(b) => vals(b.val())?,
+                None => vec![0.0; c_out],
+            },
+        })
     }
 }
 
@@ -146,13 +173,60 @@ impl RasterCnn {
         self.forward_impl(raster, ego, true)
     }
 
+    /// Inference: `forward`'s function with the convolutional trunk run on plain buffers
+    /// (`raster_infer`: faster on the CPU, same result for any thread count). Records no
+    /// autodiff graph, so it is for the plain device; falls back to `forward` if the
+    /// parameters or the raster are not f32.
+    pub fn infer(&self, raster: Tensor<4>, ego: Tensor<2>) -> Tensor<3> {
+        match self.trunk() {
+            Some(t) => self.infer_with(&t, raster, ego),
+            None => self.forward(raster, ego),
+        }
+    }
+
+    /// The trunk's parameters copied out once, for callers that run `infer_with` repeatedly.
+    pub(crate) fn trunk(&self) -> Option<Trunk> {
+        let blocks = self.blocks.iter().map(|b| {
+            Some(Block {
+                a: b.a.layer()?,
+                b: b.b.layer()?,
+                shortcut: match &b.shortcut {
+                    Some(s) => Some(s.layer()?),
+                    None => None,
+                },
+            })
+        });
+        Some(Trunk { stem: self.stem.layer()?, blocks: blocks.collect::<Option<_>>()? })
+    }
+
+    /// `infer` with a trunk from `trunk()` of this model.
+    pub(crate) fn infer_with(&self, trunk: &Trunk, raster: Tensor<4>, ego: Tensor<2>) -> Tensor<3> {
+        let [batch, c, h, w] = raster.dims();
+        if c != trunk.stem.c_in {
+            return self.forward(raster, ego);
+        }
+        let device = raster.device();
+        let data = match raster.clone().into_data().try_into_vec::<f32>() {
+            Ok(v) => v,
+            Err(_) => return self.forward(raster, ego),
+        };
+        let feats = trunk.run(&data, batch, h, w);
+        let shape = [batch, trunk.out_channels()];
+        self.head(Tensor::from_data(TensorData::new(feats, shape), &device), ego)
+    }
+
     fn forward_impl(&self, raster: Tensor<4>, ego: Tensor<2>, reference: bool) -> Tensor<3> {
         let mut x = relu(self.stem.forward(raster, reference));
         for b in &self.blocks {
             x = b.forward(x, reference);
         }
         let [batch, c, _, _] = x.dims();
-        let x = self.pool.forward(x).reshape([batch, c]);
+        self.head(self.pool.forward(x).reshape([batch, c]), ego)
+    }
+
+    /// Pooled features `[B, C]` and ego `[B, 2]` -> poses.
+    fn head(&self, x: Tensor<2>, ego: Tensor<2>) -> Tensor<3> {
+        let [batch, _] = x.dims();
         let h = relu(self.fc1.forward(Tensor::cat(vec![x, ego], 1)));
         self.fc2.forward(h).reshape([batch, self.future_steps, 3])
     }
