@@ -2,7 +2,8 @@
 //! `Conv2d` against tensor-op im2col convolutions (NHWC, NCHW `cols`, space-to-depth for
 //! stride 2), and Burn's `GroupNorm` against `raster_conv::group_norm` and an NHWC one, at the
 //! bench shapes, inference (b=64) and forward+backward (b=32), in a 2-thread pool.
-//! `cargo run --release -p soe-models --example conv_profile [infer|train]`.
+//! `cargo run --release -p soe-models --example conv_profile [model|infer|train]` (`model`:
+//! the whole network, `forward` against `infer`).
 #![allow(clippy::unwrap_used, clippy::expect_used, missing_docs)]
 
 use burn::nn::GroupNorm;
@@ -46,6 +47,9 @@ fn run() {
         (64, 96, 3, 2, 12),
         (96, 96, 3, 1, 6),
     ];
+    if only.as_deref().is_none_or(|o| o == "model") {
+        whole_model();
+    }
     for (mode, b) in [("infer", 64usize), ("train", 32)] {
         if only.as_deref().is_some_and(|o| o != mode) {
             continue;
@@ -123,6 +127,21 @@ fn run() {
 
 /// `x [B, H, W, C_in]`, `weight [C_out, C_in, k, k]` (Conv2d's layout) -> `[B, H', W', C_out]`,
 /// zero padding `k / 2` on each side, the given stride.
+/// Whole RasterCnn at b=1 and b=64: `forward` (Flex's conv) against `infer` (the buffer
+/// trunk), and the raster's `into_data` copy that `infer` starts with.
+fn whole_model() {
+    let dev = soe_models::cpu_device();
+    let model = soe_models::RasterCnnConfig::default().init(&dev);
+    for b in [1usize, 64] {
+        let x = Tensor::<4>::random([b, 7, 96, 96], Distribution::Uniform(0.0, 1.0), &dev);
+        let e = Tensor::<2>::random([b, 2], Distribution::Normal(0.0, 1.0), &dev);
+        let f = ms(9, || drop(model.forward(x.clone(), e.clone()).into_data()));
+        let i = ms(9, || drop(model.infer(x.clone(), e.clone()).into_data()));
+        let c = ms(9, || drop(x.clone().into_data()));
+        println!("model b={b}: forward {f:.2} ms, infer {i:.2} ms, raster into_data {c:.2} ms");
+    }
+}
+
 fn conv2d_nhwc(x: Tensor<4>, weight: Tensor<4>, stride: usize) -> Tensor<4> {
     let [b, h, w, c] = x.dims();
     let [co, ci, kh, kw] = weight.dims();
