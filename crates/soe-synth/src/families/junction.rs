@@ -96,7 +96,21 @@ fn entering_ok(w: &World, turn: TurnType, v_min: f64) -> bool {
 /// The straight family's t0 test: the front has just crossed the stop line of a
 /// signalised straight connector, moving.
 pub fn straight_ok(w: &World) -> bool {
-    entering_ok(w, TurnType::Straight, 1.0)
+    entering_ok(w, TurnType::Straight, 1.0) && straight_connector_lit(w)
+}
+
+/// The ego's straight connector shows green or yellow now (what the log records at t0).
+fn straight_connector_lit(w: &World) -> bool {
+    let ex = &w.ego.expert;
+    ex.path.segs.iter().any(|&(_, seg)| {
+        let sg = &w.net.index.segments[seg];
+        sg.is_connector
+            && sg.turn_type == TurnType::Straight
+            && matches!(
+                w.net.light(seg, w.t()),
+                Some(soe_scenario::LightStatus::Green | soe_scenario::LightStatus::Yellow)
+            )
+    })
 }
 
 /// Oncoming vehicles: moving, heading against the ego's, within `d` m of the centre of the
