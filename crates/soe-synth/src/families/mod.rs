@@ -7,9 +7,11 @@
 //! re-checks the same situations independently on the finished scenarios.
 
 mod junction;
+mod pack;
 mod road;
 
 pub use junction::*;
+pub use pack::*;
 pub use road::*;
 
 use crate::SynthError;
