@@ -400,8 +400,7 @@ impl Expert {
                         // Privileged: a driver standing at its stop line (a red light) or at
                         // its yield line for this very conflict waits; fearing it would
                         // deadlock both. Once it moves the timing test below applies.
-                        let they_yield =
-                            net.conflicts[cf.other].iter().any(|c| c.other == seg && c.yields);
+                        let they_yield = net.yields_to(cf.other, seg);
                         let waiting =
                             m.s_front < o0 + 0.5 || (they_yield && m.s_front < o0 + cf.o_in - 0.3);
                         if m.v < 0.5 && waiting {

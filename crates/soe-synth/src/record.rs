@@ -22,6 +22,12 @@ pub const SENSOR_RANGE: f64 = 50.0;
 /// How far ahead of the ego centre the sensor range is centred, m.
 pub const SENSOR_AHEAD: f64 = 10.0;
 
+/// The centre of the recorded sensor range for an ego rear-axle pose.
+pub fn sensor_centre(ego: Pose) -> Point {
+    let cp = EGO.center_pose(ego);
+    cp.point() + cp.direction() * SENSOR_AHEAD
+}
+
 fn r(x: f64, q: f64) -> f64 {
     let y = (x * q).round() / q;
     if y == 0.0 { 0.0 } else { y }
@@ -96,8 +102,7 @@ pub fn to_scenario(
         .collect();
     let mut tracks: BTreeMap<u32, AgentTrack> = BTreeMap::new();
     for (k, f) in frames.iter().enumerate() {
-        let cp = EGO.center_pose(f.ego.pose);
-        let c = cp.point() + cp.direction() * SENSOR_AHEAD;
+        let c = sensor_centre(f.ego.pose);
         for b in &f.bodies {
             if b.pose.point().distance(c) > SENSOR_RANGE {
                 continue;

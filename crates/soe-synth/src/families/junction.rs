@@ -117,8 +117,7 @@ fn straight_connector_lit(w: &World) -> bool {
 /// recorded sensor range (so that the log shows them).
 pub fn oncoming(w: &World, d: f64) -> usize {
     let e = &w.ego.state;
-    let cp = EGO.center_pose(e.pose);
-    let sensor = cp.point() + cp.direction() * crate::record::SENSOR_AHEAD;
+    let sensor = crate::record::sensor_centre(e.pose);
     vehicle_bodies(w)
         .iter()
         .filter(|b| {

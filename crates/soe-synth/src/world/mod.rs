@@ -122,7 +122,7 @@ pub fn junction_block(view: &View<'_>, me: Who, seg: SegIdx, front_rel: f64) -> 
         if cf.yields || front_rel > cf.s_in - 0.5 || first.is_some_and(|f| f <= cf.s_in) {
             continue;
         }
-        let they_yield = view.net.conflicts[cf.other].iter().any(|c| c.other == seg && c.yields);
+        let they_yield = view.net.yields_to(cf.other, seg);
         let blocked = view.movers.iter().filter(|m| m.who != me).any(|m| {
             m.path.segs.iter().any(|&(o0, sg)| {
                 // Inside: clearly past the stop line, or crossing it while moving.

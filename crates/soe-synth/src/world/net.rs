@@ -150,6 +150,11 @@ impl Net {
         Self { smap, index, plan, group, conflicts, crossings, in_junction }
     }
 
+    /// Whether drivers on `other` yield to drivers on `seg` where the two conflict.
+    pub fn yields_to(&self, other: SegIdx, seg: SegIdx) -> bool {
+        self.conflicts[other].iter().any(|c| c.other == seg && c.yields)
+    }
+
     /// The light a segment shows at time `t` (`None` without a light).
     pub fn light(&self, seg: SegIdx, t: f64) -> Option<LightStatus> {
         self.group[seg].map(|g| self.plan.status(g, t))
