@@ -13,19 +13,15 @@ use burn::prelude::*;
 use burn::tensor::Distribution;
 use burn::tensor::Slice;
 use soe_models::raster_conv::group_norm;
-use std::time::Instant;
 
-fn ms(iters: usize, mut f: impl FnMut()) -> f64 {
-    f();
-    let mut t: Vec<f64> = (0..iters)
-        .map(|_| {
-            let t0 = Instant::now();
-            f();
-            t0.elapsed().as_secs_f64() * 1e3
-        })
-        .collect();
-    t.sort_by(f64::total_cmp);
-    t[t.len() / 2]
+/// `n` indices from `start` in steps of `stride`: one kernel tap's rows or columns.
+fn strided(start: usize, stride: usize, n: usize) -> Slice {
+    Slice::new(start as isize, Some((start + stride * (n - 1) + 1) as isize), stride as isize)
+}
+
+/// Median ms of `iters` calls after one warm-up call.
+fn ms(iters: usize, f: impl FnMut()) -> f64 {
+    soe_models::perf::timed(1, iters, f).0
 }
 
 fn main() {
@@ -158,10 +154,7 @@ fn conv2d_nhwc(x: Tensor<4>, weight: Tensor<4>, stride: usize) -> Tensor<4> {
         x
     };
     let tap = |i: usize, j: usize| {
-        let rows =
-            Slice::new(i as isize, Some((i + stride * (ho - 1) + 1) as isize), stride as isize);
-        let cols =
-            Slice::new(j as isize, Some((j + stride * (wo - 1) + 1) as isize), stride as isize);
+        let (rows, cols) = (strided(i, stride, ho), strided(j, stride, wo));
         xp.clone().slice([Slice::from(..), rows, cols, Slice::from(..)])
     };
     let cols = if kh * kw == 1 {
@@ -219,10 +212,7 @@ fn conv2d_cols(x: Tensor<4>, weight: Tensor<4>, stride: usize) -> Tensor<4> {
         x
     };
     let tap = |i: usize, j: usize| {
-        let rows =
-            Slice::new(i as isize, Some((i + stride * (ho - 1) + 1) as isize), stride as isize);
-        let cols =
-            Slice::new(j as isize, Some((j + stride * (wo - 1) + 1) as isize), stride as isize);
+        let (rows, cols) = (strided(i, stride, ho), strided(j, stride, wo));
         xp.clone().slice([Slice::from(..), Slice::from(..), rows, cols])
     };
     let cols = if kh * kw == 1 {

@@ -56,7 +56,9 @@ pub struct PerfRow {
     pub samples_per_s: f64,
 }
 
-fn timed(warmup: usize, iters: usize, mut f: impl FnMut()) -> (f64, f64) {
+/// Runs `f` `warmup` times, then times `iters` calls (at least one): (median ms, min ms).
+/// Shared with the per-layer profile example so both time alike.
+pub fn timed(warmup: usize, iters: usize, mut f: impl FnMut()) -> (f64, f64) {
     for _ in 0..warmup {
         f();
     }
