@@ -4,7 +4,48 @@
 
 use crate::ReportError;
 use crate::results::{Run, SweepPoint};
+use plotters::coord::types::{RangedCoordf64, RangedCoordu32};
 use plotters::prelude::*;
+
+/// The epoch-curve and n-sweep charts: integer x (epoch, n), score on y.
+type LineChart<'a, 'b> =
+    ChartContext<'a, SVGBackend<'b>, Cartesian2d<RangedCoordu32, RangedCoordf64>>;
+
+/// A labelled line (with a dot per point when `dots`) and its legend entry.
+fn labelled_line(
+    chart: &mut LineChart<'_, '_>,
+    pts: Vec<(u32, f64)>,
+    label: &str,
+    colour: RGBColor,
+    width: u32,
+    dots: bool,
+) -> Result<(), String> {
+    chart
+        .draw_series(LineSeries::new(pts.clone(), colour.stroke_width(width)))
+        .map_err(|x| x.to_string())?
+        .label(label)
+        .legend(move |(x, y)| {
+            PathElement::new(vec![(x, y), (x + 16, y)], colour.stroke_width(width))
+        });
+    if dots {
+        chart
+            .draw_series(pts.iter().map(|&(x, y)| Circle::new((x, y), 3, colour.filled())))
+            .map_err(|x| x.to_string())?;
+    }
+    Ok(())
+}
+
+/// The legend box, styled alike on every chart.
+fn legend<'a>(chart: &mut LineChart<'a, 'a>, position: SeriesLabelPosition) -> Result<(), String> {
+    chart
+        .configure_series_labels()
+        .position(position)
+        .background_style(WHITE.mix(0.8))
+        .border_style(BLACK.mix(0.3))
+        .label_font(("sans-serif", 11))
+        .draw()
+        .map_err(|x| x.to_string())
+}
 
 fn err(what: &str) -> impl Fn(String) -> ReportError + '_ {
     move |reason| ReportError::Draw { path: format!("{what}.svg"), reason }
@@ -201,25 +242,9 @@ pub fn epoch_curves(
                 if pts.is_empty() {
                     continue;
                 }
-                chart
-                    .draw_series(LineSeries::new(pts.clone(), colour.stroke_width(2)))
-                    .map_err(|x| e(x.to_string()))?
-                    .label(label)
-                    .legend(move |(x, y)| {
-                        PathElement::new(vec![(x, y), (x + 16, y)], colour.stroke_width(2))
-                    });
-                chart
-                    .draw_series(pts.iter().map(|&(x, y)| Circle::new((x, y), 3, colour.filled())))
-                    .map_err(|x| e(x.to_string()))?;
+                labelled_line(&mut chart, pts, label, colour, 2, true).map_err(e)?;
             }
-            chart
-                .configure_series_labels()
-                .position(SeriesLabelPosition::LowerRight)
-                .background_style(WHITE.mix(0.8))
-                .border_style(BLACK.mix(0.3))
-                .label_font(("sans-serif", 11))
-                .draw()
-                .map_err(|x| e(x.to_string()))?;
+            legend(&mut chart, SeriesLabelPosition::LowerRight).map_err(e)?;
         }
         root.present().map_err(|x| e(x.to_string()))?;
     }
@@ -270,41 +295,17 @@ pub fn n_sweep(
         ];
         for (label, colour, get) in series {
             let pts: Vec<(u32, f64)> = points.iter().map(|p| (p.n, get(p))).collect();
-            chart
-                .draw_series(LineSeries::new(pts.clone(), colour.stroke_width(2)))
-                .map_err(|x| e(x.to_string()))?
-                .label(label)
-                .legend(move |(x, y)| {
-                    PathElement::new(vec![(x, y), (x + 16, y)], colour.stroke_width(2))
-                });
-            chart
-                .draw_series(pts.iter().map(|&(x, y)| Circle::new((x, y), 3, colour.filled())))
-                .map_err(|x| e(x.to_string()))?;
+            labelled_line(&mut chart, pts, label, colour, 2, true).map_err(e)?;
         }
         for (label, colour, v) in [
             ("expert a alone", RGBColor(230, 97, 1), expert_a),
             ("expert b alone", RGBColor(94, 60, 153), expert_b),
         ] {
             let Some(v) = v else { continue };
-            chart
-                .draw_series(LineSeries::new(
-                    vec![(lo_n, v * 100.0), (hi_n, v * 100.0)],
-                    colour.stroke_width(1),
-                ))
-                .map_err(|x| e(x.to_string()))?
-                .label(label)
-                .legend(move |(x, y)| {
-                    PathElement::new(vec![(x, y), (x + 16, y)], colour.stroke_width(1))
-                });
+            let flat = vec![(lo_n, v * 100.0), (hi_n, v * 100.0)];
+            labelled_line(&mut chart, flat, label, colour, 1, false).map_err(e)?;
         }
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::UpperRight)
-            .background_style(WHITE.mix(0.8))
-            .border_style(BLACK.mix(0.3))
-            .label_font(("sans-serif", 11))
-            .draw()
-            .map_err(|x| e(x.to_string()))?;
+        legend(&mut chart, SeriesLabelPosition::UpperRight).map_err(e)?;
         root.present().map_err(|x| e(x.to_string()))?;
     }
     Ok(out)
