@@ -6,6 +6,7 @@
 use crate::batch::{raster_batch, vector_batch};
 use crate::checkpoint::load_module;
 use crate::plantf::PlanTfOutput;
+use crate::raster_infer::Trunk;
 use crate::train::{PlannerKind, TrainConfig, read_meta};
 use crate::{ModelError, PlanTf, RasterCnn};
 use burn::prelude::*;
@@ -26,7 +27,9 @@ pub fn most_likely(out: &PlanTfOutput) -> Tensor<3> {
 #[derive(Debug)]
 #[allow(clippy::large_enum_variant)] // one per planner
 enum Net {
-    Raster(RasterCnn),
+    /// With its conv trunk copied out once at load (`None`: not f32, run `forward`), so that
+    /// no closed-loop step copies the weights again.
+    Raster(RasterCnn, Option<Trunk>),
     PlanTf(PlanTf),
 }
 
@@ -49,7 +52,9 @@ impl LearnedPlanner {
         let file = dir.join("model.bpk");
         let net = match cfg.planner {
             PlannerKind::Raster => {
-                Net::Raster(load_module(|| cfg.raster_cnn.init(&device), &file)?)
+                let m: RasterCnn = load_module(|| cfg.raster_cnn.init(&device), &file)?;
+                let trunk = m.trunk();
+                Net::Raster(m, trunk)
             }
             PlannerKind::Plantf => Net::PlanTf(load_module(|| cfg.plantf.init(&device), &file)?),
         };
@@ -69,7 +74,7 @@ impl LearnedPlanner {
     ) -> Result<(Vec<Vec<Pose>>, usize), PlannerError> {
         let fail = |e: soe_features::FeatureError| PlannerError::new(format!("features: {e}"));
         let (flat, steps, stride) = match &self.net {
-            Net::Raster(m) => {
+            Net::Raster(m, trunk) => {
                 let rs: Vec<_> = scenes
                     .par_iter()
                     .map(|s| build_raster(s, &self.cfg.raster))
@@ -81,7 +86,10 @@ impl LearnedPlanner {
                     .map(|(r, s)| (r, s.current().map_or([0.0; 2], |e| [e.vx as f32, e.ax as f32])))
                     .collect();
                 let (x, e) = raster_batch(&items, &self.device);
-                let out = m.infer(x, e);
+                let out = match trunk {
+                    Some(t) => m.infer_with(t, x, e),
+                    None => m.forward(x, e),
+                };
                 let [_, steps, _] = out.dims();
                 (
                     out.into_data()
