@@ -4,10 +4,9 @@ use crate::sim::{Mode, load_scenarios, simulate_to};
 use anyhow::{Context, Result, bail};
 use clap::{Args, ValueEnum};
 use indicatif::{ProgressBar, ProgressStyle};
-use soe_features::{RasterConfig, VectorConfig};
 use soe_models::data::LogData;
 use soe_models::planner::LearnedPlanner;
-use soe_models::{PlanTfConfig, PlannerKind, RasterCnnConfig, TrainConfig, train};
+use soe_models::{PlannerKind, TrainProfile, train};
 use soe_synth::{Split, SynthConfig, generate};
 use std::path::{Path, PathBuf};
 
@@ -28,53 +27,31 @@ impl Learned {
     }
 }
 
-/// The training configuration of a profile.
-pub fn train_config(profile: &str, planner: PlannerKind, seed: u64) -> Result<TrainConfig> {
-    let mut c = TrainConfig::default_for(planner, seed);
-    match profile {
-        "tiny" => {
-            c.epochs = 2;
-            c.batch_size = 16;
-            c.sample.stride = 10;
-            c.raster = RasterConfig { size_px: 48, m_per_px: 1.5, history_frames: 1 };
-            c.raster_cnn = RasterCnnConfig {
-                in_channels: c.raster.channels(),
-                widths: [8, 16, 16, 32],
-                head_hidden: 64,
-                future_steps: 16,
-            };
-            c.vector = VectorConfig { max_agents: 8, max_polylines: 16, ..VectorConfig::default() };
-            c.plantf =
-                PlanTfConfig { dim: 32, layers: 1, heads: 2, modes: 3, ..PlanTfConfig::default() };
-        }
-        "default" => {
-            // Sized so that the default pipeline (m = 4, both planners, every epoch scored
-            // closed loop) fits its budget on 2 cores; see README and docs/results.md.
-            c.epochs = 4;
-            c.raster = RasterConfig { size_px: 64, m_per_px: 1.25, history_frames: 1 };
-            c.raster_cnn = RasterCnnConfig {
-                in_channels: c.raster.channels(),
-                widths: [8, 16, 24, 32],
-                head_hidden: 128,
-                future_steps: 16,
-            };
-            c.vector =
-                VectorConfig { max_agents: 12, max_polylines: 24, ..VectorConfig::default() };
-            c.plantf =
-                PlanTfConfig { dim: 48, layers: 2, heads: 4, modes: 4, ..PlanTfConfig::default() };
-            if planner == PlannerKind::Plantf {
-                // Four short epochs: the transformer needs a higher peak rate to leave the
-                // constant-velocity regime (ADE 12.5 m at 1e-3 after 4 epochs).
-                c.optim.lr = 3e-3;
-            }
-        }
-        "paper" => {
-            c.epochs = 25;
-            c.plantf = PlanTfConfig { dim: 128, layers: 4, heads: 8, ..PlanTfConfig::default() };
-        }
-        other => bail!("unknown profile '{other}' (tiny, default, paper)"),
+/// A profile's embedded training settings (`data/train/P.ron`), or the file `--train-config`
+/// names instead.
+pub fn train_profile(profile: &str, file: Option<&Path>) -> Result<TrainProfile> {
+    if let Some(f) = file {
+        return Ok(TrainProfile::read(f)?);
     }
-    Ok(c)
+    let text = match profile {
+        "tiny" => include_str!("../../data/train/tiny.ron"),
+        "default" => include_str!("../../data/train/default.ron"),
+        "paper" => include_str!("../../data/train/paper.ron"),
+        other => bail!("unknown profile '{other}' (tiny, default, paper)"),
+    };
+    Ok(TrainProfile::from_ron(text, &Path::new("data/train").join(format!("{profile}.ron")))?)
+}
+
+/// The folder of a training run under a profile root: keyed by its configuration (seed
+/// aside), so that a changed setting trains anew instead of resuming another run.
+pub fn run_dir(root: &Path, cfg: &soe_models::TrainConfig) -> Result<PathBuf> {
+    let mut keyed = cfg.clone();
+    keyed.seed = 0;
+    let key = crate::pipeline::cache::key_of(serde_json::to_string(&keyed)?.as_bytes());
+    Ok(root
+        .join("train")
+        .join(format!("{}-{}", cfg.planner.name(), &key[..12]))
+        .join(format!("seed-{}", cfg.seed)))
 }
 
 /// The profile's generated world under `runs/P/data` (generated when missing).
@@ -99,7 +76,11 @@ pub struct TrainArgs {
     /// Profile.
     #[arg(long, default_value = "default")]
     pub profile: String,
-    /// Output root (the run goes to OUT/PROFILE/train/PLANNER/seed-K).
+    /// Replace the profile's training settings with a RON file (see data/train/default.ron).
+    #[arg(long)]
+    pub train_config: Option<PathBuf>,
+    /// Output root (the run goes to OUT/PROFILE/train/PLANNER/seed-K, or with --train-config
+    /// to OUT/PROFILE/train/PLANNER-KEY/seed-K, KEY a hash of the settings).
     #[arg(long, default_value = "runs")]
     pub out: PathBuf,
 }
@@ -107,10 +88,16 @@ pub struct TrainArgs {
 pub fn run_train(a: &TrainArgs) -> Result<()> {
     let root = a.out.join(&a.profile);
     let data = world(&a.profile, &root)?;
-    let cfg = train_config(&a.profile, a.planner.kind(), a.seed)?;
+    let cfg =
+        train_profile(&a.profile, a.train_config.as_deref())?.config(a.planner.kind(), a.seed);
     let tr = LogData::new(load_scenarios(&data.join(Split::Train.name()))?, &cfg.sample);
     let va = LogData::new(load_scenarios(&data.join(Split::TrainVal.name()))?, &cfg.sample);
-    let run = root.join("train").join(a.planner.kind().name()).join(format!("seed-{}", a.seed));
+    // The embedded profile trains into PLANNER/seed-K (a changed profile is refused there with
+    // a clear error); a --train-config file into a folder keyed by its settings.
+    let run = match &a.train_config {
+        Some(_) => run_dir(&root, &cfg)?,
+        None => root.join("train").join(a.planner.kind().name()).join(format!("seed-{}", a.seed)),
+    };
     println!(
         "train {} seed {}: {} samples ({} held out), {} epochs -> {}",
         a.planner.kind().name(),

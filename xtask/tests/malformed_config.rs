@@ -78,3 +78,44 @@ fn values_serde_cannot_check_are_named() {
     let e = refused("zero_batch.ron");
     assert!(e.contains("batch must be positive"), "{e}");
 }
+
+/// `cargo xtask train --train-config F` on a case of `tests/malformed/train/`: refused before
+/// any training, naming the file.
+fn train_refused(case: &str) -> String {
+    let cfg = Path::new(env!("CARGO_MANIFEST_DIR")).join("../tests/malformed/train").join(case);
+    let out_dir =
+        std::env::temp_dir().join(format!("soe-train-config-{}-{case}", std::process::id()));
+    let out = Command::new(env!("CARGO_BIN_EXE_xtask"))
+        .args(["train", "--planner", "raster", "--profile", "tiny", "--train-config"])
+        .arg(&cfg)
+        .arg("--out")
+        .arg(&out_dir)
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr).into_owned();
+    assert!(!out.status.success(), "{case} was accepted: {stderr}");
+    assert!(!out_dir.join("tiny").join("train").exists(), "{case}: a run was started");
+    let cfg_text = cfg.display().to_string();
+    assert!(stderr.contains(&cfg_text), "{case}: stderr does not name {cfg_text}: {stderr}");
+    stderr
+}
+
+#[test]
+fn a_training_config_with_an_unknown_key_is_named_with_its_line() {
+    let e = train_refused("unknown_key.ron");
+    let text = std::fs::read_to_string(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../tests/malformed/train/unknown_key.ron"),
+    )
+    .unwrap();
+    let line = text.lines().position(|l| l.contains("strde")).unwrap() + 1;
+    assert!(e.contains("strde"), "{e}");
+    assert!(e.contains(&format!(".ron:{line}:")), "{e}");
+}
+
+#[test]
+fn a_training_config_for_the_wrong_planner_or_raster_is_refused() {
+    let e = train_refused("wrong_planner.ron");
+    assert!(e.contains("raster.planner"), "{e}");
+    let e = train_refused("channel_mismatch.ron");
+    assert!(e.contains("raster.raster_cnn.in_channels") && e.contains("7 channels"), "{e}");
+}

@@ -7,7 +7,8 @@
 //! - [`select`]: the best epoch of a run by closed-loop score;
 //! - [`matrix`]: the m x m score matrix (diagonal = single experts), lambda, theta and the best
 //!   pair, with paired bootstrap intervals and a paired permutation test;
-//! - [`failure`]: the failure-set table (scenarios both, one or neither expert fails).
+//! - [`failure`]: the failure-set table (scenarios both, one or neither expert fails);
+//! - [`transfer`]: whether the pair chosen on the selection split holds on held-out scenarios.
 #![deny(missing_docs)]
 
 pub mod failure;
@@ -16,6 +17,7 @@ pub mod planner;
 pub mod rng;
 pub mod schedule;
 pub mod select;
+pub mod transfer;
 
 pub use failure::{FailureRow, FailureSets, Outcome, fails};
 pub use matrix::{
@@ -25,6 +27,7 @@ pub use matrix::{
 pub use planner::SoePlanner;
 pub use schedule::Schedule;
 pub use select::{EpochScore, best_epoch};
+pub use transfer::{SelectionTransfer, spearman};
 
 /// Errors of this crate: a bad schedule, matrix file or score set, with where and why.
 #[derive(Debug, thiserror::Error)]

@@ -21,11 +21,15 @@ pub struct RasterConfig {
     pub m_per_px: f64,
     /// Past agent frames, 0.5 s apart.
     pub history_frames: usize,
+    /// Metres the image centre lies ahead of the ego rear axle: at speed the plan reaches far
+    /// ahead, and what lies behind the ego matters less (0: nuPlan's centred raster).
+    #[serde(default)]
+    pub ahead_m: f64,
 }
 
 impl Default for RasterConfig {
     fn default() -> Self {
-        Self { size_px: 96, m_per_px: 0.75, history_frames: 1 }
+        Self { size_px: 96, m_per_px: 0.75, history_frames: 1, ahead_m: 0.0 }
     }
 }
 
@@ -62,13 +66,15 @@ struct Canvas<'a> {
     buf: &'a mut [f32],
     size: usize,
     scale: f64,
+    ahead_m: f64,
 }
 
 impl Canvas<'_> {
-    /// Ego-frame metres to (column, row) in pixels: x forward is up, y left is left.
+    /// Ego-frame metres to (column, row) in pixels: x forward is up, y left is left; the image
+    /// centre is `ahead_m` in front of the rear axle.
     fn px(&self, p: Point) -> (f64, f64) {
         let c = self.size as f64 / 2.0;
-        (c - p.y / self.scale, c - p.x / self.scale)
+        (c - p.y / self.scale, c - (p.x - self.ahead_m) / self.scale)
     }
 
     fn put(&mut self, col: isize, row: isize, v: f32) {
@@ -158,14 +164,16 @@ pub fn build_raster(
     let mut data = vec![0.0f32; channels * plane];
     let to_local = |pts: &[Point]| pts.iter().map(|p| frame.point(*p)).collect::<Vec<_>>();
     let map = scene.map;
-    let radius = cfg.m_per_px * size as f64 * std::f64::consts::FRAC_1_SQRT_2 + 1.0;
-    let here = ego.pose.point();
     let scale = cfg.m_per_px;
+    let canvas = RasterGeometry { plane: size * size, size, scale, ahead_m: cfg.ahead_m };
+    // Everything drawn lies within the image's circumcircle around its centre.
+    let radius = cfg.m_per_px * size as f64 * std::f64::consts::FRAC_1_SQRT_2 + 1.0;
+    let here = ego.pose.transform_point(Point::new(cfg.ahead_m, 0.0));
     // Ego box.
     {
         let veh = VehicleParameters::pacifica();
         let fp = to_local(&veh.footprint(ego.pose));
-        canvas_of(&mut data, 0, plane, size, scale).fill(&fp, 1.0);
+        canvas.of(&mut data, 0).fill(&fp, 1.0);
     }
     // Agents now and in the past.
     let n_hist = scene.agents.len();
@@ -173,7 +181,7 @@ pub fn build_raster(
         if step_back >= n_hist {
             return;
         }
-        let mut c = canvas_of(data, ch, plane, size, scale);
+        let mut c = canvas.of(data, ch);
         for a in scene.agents[n_hist - 1 - step_back] {
             let corners = box_corners(a.pose, a.length, a.width);
             c.fill(&to_local(&corners), 1.0);
@@ -185,7 +193,7 @@ pub fn build_raster(
     }
     // Map.
     {
-        let mut c = canvas_of(&mut data, 2, plane, size, scale);
+        let mut c = canvas.of(&mut data, 2);
         for i in map.within_radius(Layer::DrivableArea, here, radius) {
             c.fill(&to_local(&map.drivable_area[i]), 1.0);
         }
@@ -203,9 +211,9 @@ pub fn build_raster(
     for &i in &segs {
         let s = &map.segments[i];
         let center = to_local(&s.centerline);
-        canvas_of(&mut data, 3, plane, size, scale).line(&center, 1.0);
+        canvas.of(&mut data, 3).line(&center, 1.0);
         if scene.route.contains(&s.roadblock) {
-            canvas_of(&mut data, 4, plane, size, scale).fill(&to_local(&s.polygon), 1.0);
+            canvas.of(&mut data, 4).fill(&to_local(&s.polygon), 1.0);
         }
         if s.is_connector {
             let v = match scene.lights.iter().find(|(id, _)| *id == s.id).map(|(_, st)| *st) {
@@ -215,16 +223,32 @@ pub fn build_raster(
                 _ => 0.0,
             };
             if v > 0.0 {
-                canvas_of(&mut data, 5, plane, size, scale).line(&center, v);
+                canvas.of(&mut data, 5).line(&center, v);
             }
         }
     }
     Ok(RasterFeatures { data, channels, size })
 }
 
-/// A canvas over the `ch`-th plane of a CHW buffer.
-fn canvas_of(data: &mut [f32], ch: usize, plane: usize, size: usize, scale: f64) -> Canvas<'_> {
-    Canvas { buf: &mut data[ch * plane..(ch + 1) * plane], size, scale }
+/// Where pixels lie, shared by every plane.
+#[derive(Clone, Copy)]
+struct RasterGeometry {
+    plane: usize,
+    size: usize,
+    scale: f64,
+    ahead_m: f64,
+}
+
+impl RasterGeometry {
+    /// A canvas over the `ch`-th plane of a CHW buffer.
+    fn of<'a>(&self, data: &'a mut [f32], ch: usize) -> Canvas<'a> {
+        Canvas {
+            buf: &mut data[ch * self.plane..(ch + 1) * self.plane],
+            size: self.size,
+            scale: self.scale,
+            ahead_m: self.ahead_m,
+        }
+    }
 }
 
 #[cfg(test)]
@@ -243,7 +267,7 @@ mod tests {
         let map = MapIndex::new(&s.map);
         let obs = LogObservations::new(&s);
         let scene = obs.scene(&s, &map, s.t0_index, 20);
-        let cfg = RasterConfig { size_px: 96, m_per_px: 0.5, history_frames: 1 };
+        let cfg = RasterConfig { size_px: 96, m_per_px: 0.5, history_frames: 1, ahead_m: 0.0 };
         let r = build_raster(&scene, &cfg).unwrap();
         assert_eq!(r.data.len(), cfg.len());
         let c = 48;
@@ -269,15 +293,43 @@ mod tests {
     }
 
     #[test]
+    fn ahead_m_moves_the_ego_down_and_shows_more_road_ahead() {
+        let s = builder::straight_road_scenario();
+        let map = MapIndex::new(&s.map);
+        let obs = LogObservations::new(&s);
+        let scene = obs.scene(&s, &map, s.t0_index, 20);
+        let centred = RasterConfig { size_px: 96, m_per_px: 0.5, history_frames: 0, ahead_m: 0.0 };
+        let ahead = RasterConfig { ahead_m: 12.0, ..centred };
+        let (rc, ra) =
+            (build_raster(&scene, &centred).unwrap(), build_raster(&scene, &ahead).unwrap());
+        let c = 48;
+        // The rear axle sits 12 m = 24 px below the centre; the box (1.1 m behind to 4.0 m ahead
+        // of the axle) covers rows 64..74 at the centre column.
+        assert_eq!(at(&ra, 0, c, c + 24 - 4), 1.0);
+        assert_eq!(at(&ra, 0, c, c - 4), 0.0);
+        assert_eq!(at(&rc, 0, c, c - 4), 1.0);
+        // The lead vehicle 30 m ahead (60 px) is outside the centred raster but inside this one.
+        let lead = s.agents[0].states[s.t0_index].unwrap();
+        let dx = lead.x - s.ego[s.t0_index].pose.x;
+        let row = (c as f64 - (dx - 12.0) / 0.5).floor() as usize;
+        assert!(dx > 24.0, "lead {dx} m ahead");
+        assert_eq!(at(&ra, 1, c, row), 1.0);
+        // The road 35 m ahead is drawn near the top.
+        assert_eq!(at(&ra, 2, c, 2), 1.0);
+    }
+
+    #[test]
     fn red_connector_lights_the_light_channel() {
         let s = builder::red_light_scenario(6.0);
         let map = MapIndex::new(&s.map);
         let obs = LogObservations::new(&s);
         // Ego at x = 10 + 8 * 2.1 = 26.8 at t0; the connector starts at x = 60 (33 m ahead).
         let scene = obs.scene(&s, &map, s.t0_index, 20);
-        let r =
-            build_raster(&scene, &RasterConfig { size_px: 96, m_per_px: 1.0, history_frames: 0 })
-                .unwrap();
+        let r = build_raster(
+            &scene,
+            &RasterConfig { size_px: 96, m_per_px: 1.0, history_frames: 0, ahead_m: 0.0 },
+        )
+        .unwrap();
         let row = (48.0 - (62.0 - s.ego[s.t0_index].pose.x)).floor() as usize;
         assert_eq!(at(&r, 5, 48, row), 1.0);
         assert_eq!(at(&r, 5, 48, 48), 0.0);

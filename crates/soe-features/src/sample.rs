@@ -24,6 +24,11 @@ pub struct SampleConfig {
     /// Half-widths of the uniform perturbation of x, y (m), heading (rad), speed (m/s) and
     /// acceleration (m/s^2) (PlanTF: 1.0, 0.75, 0.35, 1.0, 0.5).
     pub perturb_bounds: [f64; 5],
+    /// Steps over which a perturbed sample's target blends from the perturbed pose into the
+    /// expert's path (0: PlanTF's re-centred target, which jumps back within the first step;
+    /// Diffusion Planner's smoothed recovery target is worth 5.4 CLS there).
+    #[serde(default)]
+    pub recovery_steps: usize,
 }
 
 impl Default for SampleConfig {
@@ -34,6 +39,7 @@ impl Default for SampleConfig {
             stride: 5,
             perturb_probability: 0.5,
             perturb_bounds: [1.0, 0.75, 0.35, 1.0, 0.5],
+            recovery_steps: 0,
         }
     }
 }
@@ -100,6 +106,34 @@ pub fn target_from(
     Ok(out)
 }
 
+/// `target_from`, with the first `recovery_steps` poses blended from `now` into the expert's
+/// path (a smoothstep of the offset between `now` and the logged pose at `k`): the target of a
+/// perturbed sample then leads back to the expert without a jump. Unperturbed samples (`now`
+/// on the log) are unchanged.
+pub fn recovery_target(
+    scenario: &Scenario,
+    k: usize,
+    now: &EgoState,
+    steps: usize,
+    recovery_steps: usize,
+) -> Result<Vec<f32>, FeatureError> {
+    let mut out = target_from(scenario, k, now, steps)?;
+    let logged = EgoFrame::new(now.pose).pose(scenario.ego[k].pose);
+    let offset = [-logged.x, -logged.y, -logged.heading];
+    if recovery_steps == 0 || offset.iter().all(|d| d.abs() < 1e-12) {
+        return Ok(out);
+    }
+    for j in 0..recovery_steps.min(steps) {
+        let t = (j + 1) as f64 / recovery_steps as f64;
+        let keep = 1.0 - t * t * (3.0 - 2.0 * t);
+        for (c, d) in offset.iter().enumerate() {
+            out[3 * j + c] += (keep * d) as f32;
+        }
+        out[3 * j + 2] = soe_scenario::wrap_angle(f64::from(out[3 * j + 2])) as f32;
+    }
+    Ok(out)
+}
+
 /// Perturbs the current ego state of `scene` in place; returns false (and leaves it) when the
 /// perturbed box would overlap an agent now (PlanTF checks the nearest 10 agents).
 pub fn perturb(scene: &mut SceneView<'_>, bounds: &[f64; 5], rng: &mut SampleRng) -> bool {
@@ -156,7 +190,7 @@ where
         let perturbed =
             rng.unit() < cfg.perturb_probability && perturb(&mut scene, &cfg.perturb_bounds, rng);
         let now = *scene.current().ok_or(FeatureError::NoEgo)?;
-        let target = target_from(scenario, k, &now, cfg.future_steps)?;
+        let target = recovery_target(scenario, k, &now, cfg.future_steps, cfg.recovery_steps)?;
         let features = build(&scene)?;
         out.push((
             features,

@@ -84,6 +84,13 @@ pub fn check_model_config(cfg: &TrainConfig, path: &Path) -> Result<(), ModelErr
     }
     dim("config.raster_cnn.head_hidden", r.head_hidden, MAX_MODEL_DIM)?;
     dim("config.raster_cnn.future_steps", r.future_steps, MAX_MODEL_DIM)?;
+    dim("config.raster_cnn.pool_side", r.pool_side, MAX_MODEL_COUNT)?;
+    if !(0.0..=1.0).contains(&r.ego_dropout) {
+        return Err(bad(
+            "config.raster_cnn.ego_dropout",
+            format!("{} is not in 0..=1", r.ego_dropout),
+        ));
+    }
     let p = &cfg.plantf;
     dim("config.plantf.dim", p.dim, MAX_MODEL_DIM)?;
     dim("config.plantf.layers", p.layers, MAX_MODEL_COUNT)?;

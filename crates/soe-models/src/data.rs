@@ -7,7 +7,7 @@ use crate::plantf::PlanTfInput;
 use burn::prelude::*;
 use burn::tensor::TensorData;
 use rayon::prelude::*;
-use soe_features::sample::{SampleRng, perturb, target_from};
+use soe_features::sample::{SampleRng, perturb, recovery_target};
 use soe_features::scene::LogObservations;
 use soe_features::{RasterConfig, SampleConfig, VectorConfig, build_raster, build_vector};
 use soe_scenario::{MapIndex, Scenario};
@@ -82,8 +82,9 @@ pub enum Batch {
 /// What to build for a batch.
 #[derive(Debug, Clone, Copy)]
 pub enum FeatureKind<'a> {
-    /// Raster features; targets every `stride` log steps (0.5 s for 16 steps over 8 s).
-    Raster(&'a RasterConfig, usize),
+    /// Raster features; targets every `stride` log steps (0.5 s for 16 steps over 8 s); the
+    /// probability of hiding the ego's speed and acceleration from the head.
+    Raster(&'a RasterConfig, usize, f64),
     /// Vector features; `steps` targets at 0.1 s; state dropout probability.
     Vector(&'a VectorConfig, usize, f64),
 }
@@ -113,16 +114,23 @@ pub fn make_batch(
                 perturb(&mut scene, &sample.perturb_bounds, &mut rng);
             }
             let now = scene.ego.last().copied().unwrap_or_default();
-            let full = target_from(s, k, &now, horizon).unwrap_or_else(|_| vec![0.0; horizon * 3]);
+            let full = recovery_target(s, k, &now, horizon, sample.recovery_steps)
+                .unwrap_or_else(|_| vec![0.0; horizon * 3]);
             match kind {
-                FeatureKind::Raster(cfg, stride) => {
+                FeatureKind::Raster(cfg, stride, dropout) => {
                     let r = build_raster(&scene, cfg).ok();
+                    // Hidden ego state reads as zeros, so the head learns a plan from the scene.
+                    let ego = if augment && dropout > 0.0 && rng.unit() < dropout {
+                        [0.0, 0.0]
+                    } else {
+                        [now.vx as f32, now.ax as f32]
+                    };
                     let t: Vec<f32> = (0..horizon / stride.max(1))
                         .flat_map(|j| {
                             full[3 * ((j + 1) * stride - 1)..3 * ((j + 1) * stride)].to_vec()
                         })
                         .collect();
-                    (r, None, [now.vx as f32, now.ax as f32], t, Vec::new(), Vec::new(), Vec::new())
+                    (r, None, ego, t, Vec::new(), Vec::new(), Vec::new())
                 }
                 FeatureKind::Vector(cfg, steps, dropout) => {
                     let v = build_vector(&scene, cfg).ok();
@@ -143,7 +151,7 @@ pub fn make_batch(
         .collect();
     let b = built.len();
     match kind {
-        FeatureKind::Raster(cfg, stride) => {
+        FeatureKind::Raster(cfg, stride, _) => {
             let blank = soe_features::RasterFeatures {
                 data: vec![0.0; cfg.len()],
                 channels: cfg.channels(),

@@ -22,8 +22,10 @@ pub use plantf::{PlanTf, PlanTfConfig, PlanTfInput, PlanTfOutput};
 pub use raster_cnn::{RasterCnn, RasterCnnConfig};
 
 pub mod planner;
+pub mod profile;
 pub mod train;
 
+pub use profile::TrainProfile;
 pub use train::{EpochReport, PlannerKind, TrainConfig, train};
 
 /// Errors of training and loading models.
@@ -84,6 +86,18 @@ pub enum ModelError {
         /// The field, e.g. `config.plantf.dim`.
         field: String,
         /// What is wrong.
+        reason: String,
+    },
+    /// A training profile file (`data/train/*.ron`, `--train-config`) does not parse.
+    #[error("{}:{line}:{column}: {reason}", path.display())]
+    TrainConfigFile {
+        /// The file.
+        path: std::path::PathBuf,
+        /// 1-based line (0: the file could not be read).
+        line: usize,
+        /// 1-based column.
+        column: usize,
+        /// The parser's message.
         reason: String,
     },
     /// A configuration cannot be used.

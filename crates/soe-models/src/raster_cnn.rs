@@ -25,11 +25,32 @@ pub struct RasterCnnConfig {
     pub head_hidden: usize,
     /// Output poses.
     pub future_steps: usize,
+    /// Side of the pooled feature map the head reads (1: one global average, as nuPlan's
+    /// ResNet). A small net's last map is a few cells wide; pooling it to one cell leaves the
+    /// head to guess where the lane lies relative to the ego, while `s x s` cells keep it.
+    #[serde(default = "one")]
+    pub pool_side: usize,
+    /// Probability of hiding the ego speed and acceleration (as zeros) from the head in
+    /// training, PlanTF's state dropout for the raster: a model that always sees its speed
+    /// learns to keep it (standing still behind a queue that moves off).
+    #[serde(default)]
+    pub ego_dropout: f64,
+}
+
+fn one() -> usize {
+    1
 }
 
 impl Default for RasterCnnConfig {
     fn default() -> Self {
-        Self { in_channels: 7, widths: [16, 32, 64, 96], head_hidden: 256, future_steps: 16 }
+        Self {
+            in_channels: 7,
+            widths: [16, 32, 64, 96],
+            head_hidden: 256,
+            future_steps: 16,
+            pool_side: 1,
+            ego_dropout: 0.0,
+        }
     }
 }
 
@@ -152,8 +173,12 @@ impl RasterCnnConfig {
         RasterCnn {
             stem: ConvBn::new(self.in_channels, w[0], 2, 3, device),
             blocks,
-            pool: AdaptiveAvgPool2dConfig::new([1, 1]).init(),
-            fc1: LinearConfig::new(w[3] + RASTER_EGO_FEATURES, self.head_hidden).init(device),
+            pool: AdaptiveAvgPool2dConfig::new([self.pool_side.max(1); 2]).init(),
+            fc1: LinearConfig::new(
+                w[3] * self.pool_side.max(1).pow(2) + RASTER_EGO_FEATURES,
+                self.head_hidden,
+            )
+            .init(device),
             fc2: LinearConfig::new(self.head_hidden, self.future_steps * 3).init(device),
             future_steps: self.future_steps,
         }
@@ -196,7 +221,11 @@ impl RasterCnn {
                 },
             })
         });
-        Some(Trunk { stem: self.stem.layer()?, blocks: blocks.collect::<Option<_>>()? })
+        Some(Trunk {
+            stem: self.stem.layer()?,
+            blocks: blocks.collect::<Option<_>>()?,
+            pool_side: self.pool.output_size[0],
+        })
     }
 
     /// `infer` with a trunk from `trunk()` of this model.
@@ -211,7 +240,7 @@ impl RasterCnn {
             Err(_) => return self.forward(raster, ego),
         };
         let feats = trunk.run(&data, batch, h, w);
-        let shape = [batch, trunk.out_channels()];
+        let shape = [batch, trunk.out_features()];
         self.head(Tensor::from_data(TensorData::new(feats, shape), &device), ego)
     }
 
@@ -221,10 +250,11 @@ impl RasterCnn {
             x = b.forward(x, reference);
         }
         let [batch, c, _, _] = x.dims();
-        self.head(self.pool.forward(x).reshape([batch, c]), ego)
+        let side = self.pool.output_size[0];
+        self.head(self.pool.forward(x).reshape([batch, c * side * side]), ego)
     }
 
-    /// Pooled features `[B, C]` and ego `[B, 2]` -> poses.
+    /// Pooled features `[B, C * side^2]` and ego `[B, 2]` -> poses.
     fn head(&self, x: Tensor<2>, ego: Tensor<2>) -> Tensor<3> {
         let [batch, _] = x.dims();
         let h = relu(self.fc1.forward(Tensor::cat(vec![x, ego], 1)));

@@ -41,6 +41,8 @@ pub(crate) struct Block {
 pub(crate) struct Trunk {
     pub stem: ConvLayer,
     pub blocks: Vec<Block>,
+    /// Side of the adaptive average pool at the end (1: global).
+    pub pool_side: usize,
 }
 
 /// Per-thread buffers, grown on first use and reused across samples.
@@ -54,16 +56,22 @@ struct Scratch {
 }
 
 impl Trunk {
-    /// Channels of the pooled output.
+    /// Channels of the last feature map.
     pub fn out_channels(&self) -> usize {
         self.blocks.last().map_or(self.stem.c_out, |b| b.b.c_out)
     }
 
+    /// Pooled features per sample: channels x `pool_side`^2.
+    pub fn out_features(&self) -> usize {
+        self.out_channels() * self.pool_side * self.pool_side
+    }
+
     /// `input`: NCHW `[batch, stem.c_in, h, w]`, contiguous. Returns the pooled features
-    /// `[batch, out_channels]`.
+    /// `[batch, out_features]` in `[C, side, side]` order per sample (Burn's
+    /// `AdaptiveAvgPool2d` + reshape).
     pub fn run(&self, input: &[f32], batch: usize, h: usize, w: usize) -> Vec<f32> {
         let per = self.stem.c_in * h * w;
-        let co = self.out_channels();
+        let co = self.out_features();
         let mut out = vec![0.0f32; batch * co];
         if batch == 0 || per == 0 {
             return out;
@@ -98,8 +106,28 @@ impl Trunk {
             (h, w) = (ha, wa);
         }
         let hw = h * w;
-        for (o, ch) in out.iter_mut().zip(s.cur.chunks_exact(hw)) {
-            *o = (lane_sum(ch, 0.0) / hw as f64) as f32;
+        let side = self.pool_side;
+        if side == 1 {
+            for (o, ch) in out.iter_mut().zip(s.cur.chunks_exact(hw)) {
+                *o = (lane_sum(ch, 0.0) / hw as f64) as f32;
+            }
+            return;
+        }
+        // Adaptive average pooling: cell i spans floor(i*n/side)..ceil((i+1)*n/side).
+        let span = |i: usize, n: usize| (i * n / side, ((i + 1) * n).div_ceil(side));
+        for (o, ch) in out.chunks_exact_mut(side * side).zip(s.cur.chunks_exact(hw)) {
+            for (cy, row) in o.chunks_exact_mut(side).enumerate() {
+                let (y0, y1) = span(cy, h);
+                for (cx, cell) in row.iter_mut().enumerate() {
+                    let (x0, x1) = span(cx, w);
+                    let mut sum = 0.0f64;
+                    for y in y0..y1 {
+                        sum +=
+                            ch[y * w + x0..y * w + x1].iter().map(|v| f64::from(*v)).sum::<f64>();
+                    }
+                    *cell = (sum / ((y1 - y0) * (x1 - x0)).max(1) as f64) as f32;
+                }
+            }
         }
     }
 }

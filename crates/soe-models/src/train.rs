@@ -43,7 +43,8 @@ impl PlannerKind {
 pub struct TrainConfig {
     /// Planner.
     pub planner: PlannerKind,
-    /// Run seed.
+    /// Run seed (absent from profile files: each run sets its own).
+    #[serde(default)]
     pub seed: u64,
     /// Epochs.
     pub epochs: usize,
@@ -92,7 +93,9 @@ impl TrainConfig {
     /// The batch content for this planner.
     pub fn feature_kind(&self) -> FeatureKind<'_> {
         match self.planner {
-            PlannerKind::Raster => FeatureKind::Raster(&self.raster, self.raster_stride()),
+            PlannerKind::Raster => {
+                FeatureKind::Raster(&self.raster, self.raster_stride(), self.raster_cnn.ego_dropout)
+            }
             PlannerKind::Plantf => FeatureKind::Vector(
                 &self.vector,
                 self.plantf.future_steps,

@@ -19,7 +19,7 @@ fn raster_cnn_shapes_and_overfit() {
     let s = builder::straight_road_scenario();
     let map = MapIndex::new(&s.map);
     let obs = LogObservations::new(&s);
-    let rcfg = RasterConfig { size_px: 64, m_per_px: 1.0, history_frames: 1 };
+    let rcfg = RasterConfig { size_px: 64, m_per_px: 1.0, history_frames: 1, ahead_m: 0.0 };
     let rasters: Vec<_> = [30usize, 40]
         .iter()
         .map(|&k| build_raster(&obs.scene(&s, &map, k, 20), &rcfg).unwrap())
@@ -31,6 +31,8 @@ fn raster_cnn_shapes_and_overfit() {
         widths: [8, 16, 16, 32],
         head_hidden: 64,
         future_steps: 16,
+        pool_side: 1,
+        ego_dropout: 0.0,
     };
     let mut model = cfg.init(&device);
     let target = Tensor::<3>::from_data(
@@ -113,9 +115,15 @@ fn plantf_shapes_and_overfit() {
 fn global_norm_clipping_bounds_the_norm() {
     let device = soe_models::cpu_device().autodiff();
     device.seed(5);
-    let model =
-        RasterCnnConfig { in_channels: 2, widths: [4, 4, 4, 4], head_hidden: 8, future_steps: 2 }
-            .init(&device);
+    let model = RasterCnnConfig {
+        in_channels: 2,
+        widths: [4, 4, 4, 4],
+        head_hidden: 8,
+        future_steps: 2,
+        pool_side: 1,
+        ego_dropout: 0.0,
+    }
+    .init(&device);
     let x = Tensor::<4>::ones([1, 2, 16, 16], &device) * 10.0;
     let e = Tensor::<2>::ones([1, 2], &device) * 10.0;
     let loss = model.forward(x, e).square().sum().reshape([1]) * 1000.0;

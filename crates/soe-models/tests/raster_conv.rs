@@ -73,6 +73,8 @@ fn raster_cnn_matches_the_module_forward_and_gradients() {
         widths: [16, 32, 64, 96],
         head_hidden: 32,
         future_steps: 4,
+        pool_side: 1,
+        ego_dropout: 0.0,
     };
     let model = cfg.init(&dev);
     let x =

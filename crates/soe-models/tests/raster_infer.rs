@@ -35,6 +35,30 @@ fn infer_matches_forward_on_random_inputs() {
         (RasterCnnConfig::default(), 96usize, 3usize),
         (RasterCnnConfig { in_channels: 5, widths: [8, 12, 16, 24], ..Default::default() }, 37, 2),
         (RasterCnnConfig { in_channels: 3, widths: [4, 8, 8, 8], ..Default::default() }, 9, 1),
+        // Spatial pooling: 64 px ends at 4 x 4 (2 x 2 cells of 2 x 2), 37 px at 3 x 3 (2 x 2
+        // overlapping cells, as PyTorch's adaptive pool), 9 px at 1 x 1 (every cell the same).
+        (RasterCnnConfig { pool_side: 2, ..Default::default() }, 64, 2),
+        (
+            RasterCnnConfig {
+                in_channels: 5,
+                widths: [8, 12, 16, 24],
+                pool_side: 2,
+                ..Default::default()
+            },
+            37,
+            2,
+        ),
+        (
+            RasterCnnConfig {
+                in_channels: 3,
+                widths: [4, 8, 8, 8],
+                pool_side: 3,
+                ..Default::default()
+            },
+            9,
+            1,
+        ),
+        (RasterCnnConfig { pool_side: 4, ..Default::default() }, 64, 1),
     ];
     for (cfg, s, b) in cases {
         let model = cfg.init(&dev);

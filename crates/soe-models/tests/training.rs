@@ -12,7 +12,7 @@ use soe_sim::{SimConfig, simulate};
 use std::path::PathBuf;
 
 fn tiny(planner: PlannerKind, seed: u64) -> TrainConfig {
-    let raster = RasterConfig { size_px: 32, m_per_px: 2.0, history_frames: 0 };
+    let raster = RasterConfig { size_px: 32, m_per_px: 2.0, history_frames: 0, ahead_m: 0.0 };
     TrainConfig {
         planner,
         seed,
@@ -24,6 +24,8 @@ fn tiny(planner: PlannerKind, seed: u64) -> TrainConfig {
             widths: [4, 8, 8, 8],
             head_hidden: 16,
             future_steps: 16,
+            pool_side: 1,
+            ego_dropout: 0.0,
         },
         raster,
         vector: VectorConfig { max_agents: 4, max_polylines: 6, ..VectorConfig::default() },

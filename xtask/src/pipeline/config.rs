@@ -6,7 +6,7 @@ use serde::{Deserialize, Serialize};
 use soe_compose::StatsConfig;
 use std::path::Path;
 
-/// The pipeline's settings (everything but training, see `crate::train::train_config`).
+/// The pipeline's settings (everything but training, see `crate::train::train_profile`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct PipelineConfig {
@@ -39,6 +39,10 @@ pub struct PipelineConfig {
     pub same_run_ablation: bool,
     /// Select on `train-val`, test on `val`, against selecting on `val`.
     pub selection_robustness: bool,
+    /// A held-out split on which the selected models' whole matrix is also scored, to report
+    /// how well theta on the selection split predicts theta there (none: not measured).
+    #[serde(default)]
+    pub transfer_split: Option<String>,
     /// Scenarios simulated together in lockstep.
     pub batch: usize,
     /// Bootstrap and permutation settings.
@@ -64,6 +68,7 @@ impl PipelineConfig {
             triples: false,
             same_run_ablation: false,
             selection_robustness: false,
+            transfer_split: Some("val".into()),
             batch: 128,
             stats: StatsConfig::default(),
         };
@@ -107,6 +112,9 @@ impl PipelineConfig {
         }
         if !split_ok(&self.select_split) {
             bail!("select_split `{}` is not a split", self.select_split);
+        }
+        if let Some(s) = self.transfer_split.as_deref().filter(|s| !split_ok(s)) {
+            bail!("transfer_split `{s}` is not a split");
         }
         if let Some(s) = self.test_splits.iter().find(|s| !split_ok(s)) {
             bail!("test_splits: `{s}` is not a split");

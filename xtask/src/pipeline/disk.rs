@@ -7,6 +7,7 @@
 
 use super::config::PipelineConfig;
 use anyhow::{Context, Result, bail};
+use soe_models::TrainProfile;
 use soe_scenario::ScenarioType;
 use soe_synth::{Split, SynthConfig};
 use std::path::Path;
@@ -24,7 +25,13 @@ const TRACE: u64 = 100 << 10;
 const REPORT_SCENARIO: u64 = 300 << 10;
 
 /// Bytes the run under `root` is estimated to still write.
-pub fn estimate(profile: &str, cfg: &PipelineConfig, planners: usize, root: &Path) -> Result<u64> {
+pub fn estimate(
+    profile: &str,
+    cfg: &PipelineConfig,
+    train: &TrainProfile,
+    planners: usize,
+    root: &Path,
+) -> Result<u64> {
     let world = SynthConfig::profile(profile)?;
     let count = |split: Split| -> Result<u64> {
         Ok(ScenarioType::CHALLENGE.iter().map(|t| world.splits.of(split).count(*t) as u64).sum())
@@ -34,9 +41,7 @@ pub fn estimate(profile: &str, cfg: &PipelineConfig, planners: usize, root: &Pat
         let all: u64 = Split::ALL.iter().map(|s| count(*s)).sum::<Result<u64>>()?;
         bytes += all * SCENARIO_FILE;
     }
-    let epochs = crate::train::train_config(profile, crate::train::Learned::Raster.kind(), 0)
-        .map(|c| c.epochs as u64)
-        .unwrap_or(10);
+    let epochs = train.raster.epochs.max(train.plantf.epochs) as u64;
     let seeds = cfg.seeds as u64;
     let select = count(Split::from_name(&cfg.select_split).context("select split")?)?;
     let test: u64 = cfg
@@ -70,8 +75,14 @@ pub fn estimate(profile: &str, cfg: &PipelineConfig, planners: usize, root: &Pat
 
 /// Refuses to start when the file system holding `root` has less room than the estimate
 /// with a 50% margin.
-pub fn check(profile: &str, cfg: &PipelineConfig, planners: usize, root: &Path) -> Result<()> {
-    let need = estimate(profile, cfg, planners, root)?;
+pub fn check(
+    profile: &str,
+    cfg: &PipelineConfig,
+    train: &TrainProfile,
+    planners: usize,
+    root: &Path,
+) -> Result<()> {
+    let need = estimate(profile, cfg, train, planners, root)?;
     let mut probe = root;
     while !probe.exists() {
         match probe.parent() {
@@ -107,6 +118,10 @@ fn room_for(probe: &Path, need: u64, free: u64) -> Result<()> {
 mod tests {
     use super::*;
 
+    fn tp(profile: &str) -> TrainProfile {
+        crate::train::train_profile(profile, None).unwrap()
+    }
+
     #[test]
     fn the_estimate_grows_with_the_profile_and_shrinks_when_the_world_exists() {
         let root = std::env::temp_dir().join(format!("soe-disk-{}", std::process::id()));
@@ -114,16 +129,16 @@ mod tests {
         let p = PipelineConfig::profile("paper").unwrap();
         let t = PipelineConfig::profile("tiny").unwrap();
         let (et, ed, ep) = (
-            estimate("tiny", &t, 2, &root).unwrap(),
-            estimate("default", &d, 2, &root).unwrap(),
-            estimate("paper", &p, 2, &root).unwrap(),
+            estimate("tiny", &t, &tp("tiny"), 2, &root).unwrap(),
+            estimate("default", &d, &tp("default"), 2, &root).unwrap(),
+            estimate("paper", &p, &tp("paper"), 2, &root).unwrap(),
         );
         assert!(et < ed && ed < ep, "{et} {ed} {ep}");
         // The default run measured 250 MB on disk (world 148, train 46, eval 7, traces 46).
         assert!(ed > 250 << 20 && ed < 1 << 30, "{ed}");
         std::fs::create_dir_all(root.join("data")).unwrap();
         std::fs::write(root.join("data/manifest.json"), "{}").unwrap();
-        assert!(estimate("default", &d, 2, &root).unwrap() < ed);
+        assert!(estimate("default", &d, &tp("default"), 2, &root).unwrap() < ed);
         let e = room_for(&root, ed, ed).unwrap_err().to_string();
         assert!(e.contains("soe-disk-") && e.contains("MB free"), "{e}");
         room_for(&root, ed, 2 * ed).unwrap();

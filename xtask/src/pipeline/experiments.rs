@@ -3,7 +3,7 @@
 use super::cache::{Checkpoint, Item, Policy, Record};
 use super::results::{
     Ablation, EpochRow, FailureTable, PlannerResults, Robustness, RunResult, SweepRow, TableRow,
-    TripleRow,
+    Transfer, TripleRow,
 };
 use super::{Ctx, TrainedRun, matrix_stage, mode_of, select_stage};
 use crate::train::Learned;
@@ -115,6 +115,25 @@ pub fn planner_results(ctx: &mut Ctx, p: Learned, runs: &[TrainedRun]) -> Result
         matrix_stage(ctx, &format!("compose {name}"), &models, sel_split, sel_mode, cfg.period)?;
     let stats = matrix.stats(&cfg.stats)?;
     let best = &stats.pairs[stats.best];
+    // selection transfer: the same models' matrix on a held-out split
+    let transfer = match cfg.transfer_split.as_deref() {
+        Some(split) if split != sel_split => {
+            let (held, _) = matrix_stage(
+                ctx,
+                &format!("transfer {name}"),
+                &models,
+                split,
+                sel_mode,
+                cfg.period,
+            )?;
+            Some(Transfer {
+                split: split.to_string(),
+                result: soe_compose::SelectionTransfer::new(&matrix, &held)?,
+                matrix: held.means,
+            })
+        }
+        _ => None,
+    };
     let (a, b) = (models[best.a].clone(), models[best.b].clone());
     let diag: Vec<f64> = (0..models.len()).map(|i| matrix.means[i][i]).collect();
     let single = (0..models.len()).fold(0, |bi, i| if diag[i] > diag[bi] { i } else { bi });
@@ -332,6 +351,7 @@ pub fn planner_results(ctx: &mut Ctx, p: Learned, runs: &[TrainedRun]) -> Result
         triples,
         ablation,
         robustness,
+        transfer,
         records: test_records,
     })
 }

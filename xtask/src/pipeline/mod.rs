@@ -11,7 +11,7 @@ mod disk;
 mod experiments;
 pub mod results;
 
-use crate::train::{Learned, train_config, world};
+use crate::train::{Learned, run_dir, train_profile, world};
 use anyhow::{Context, Result, bail};
 use cache::{Checkpoint, Item, Policy, Record, SplitData, Store};
 use clap::Args;
@@ -35,6 +35,9 @@ pub struct PipelineArgs {
     /// Replace the profile's pipeline settings with a RON file.
     #[arg(long)]
     pub config: Option<PathBuf>,
+    /// Replace the profile's training settings with a RON file (see data/train/default.ron).
+    #[arg(long)]
+    pub train_config: Option<PathBuf>,
     /// Switch on an experiment the profile leaves off (curves, triples, ablation, robustness,
     /// sweep-all-pairs); repeatable.
     #[arg(long = "with")]
@@ -81,6 +84,8 @@ pub struct Ctx {
     pub data: PathBuf,
     pub profile: String,
     pub cfg: PipelineConfig,
+    /// Both planners' training settings.
+    pub train: soe_models::TrainProfile,
     pub store: Store,
     pub shard: Option<Shard>,
     /// Evaluations run at once.
@@ -219,16 +224,8 @@ fn train_stage(ctx: &Ctx, planner: Learned) -> Result<Vec<TrainedRun>> {
     let mut plan = Vec::new();
     let mut todo = Vec::new();
     for seed in 0..ctx.cfg.seeds as u64 {
-        let cfg = train_config(&ctx.profile, kind, seed)?;
-        // The folder is keyed by the configuration (seed aside), so a changed config trains anew.
-        let mut keyed = cfg.clone();
-        keyed.seed = 0;
-        let ckey = cache::key_of(serde_json::to_string(&keyed)?.as_bytes());
-        let run = ctx
-            .root
-            .join("train")
-            .join(format!("{}-{}", kind.name(), &ckey[..12]))
-            .join(format!("seed-{seed}"));
+        let cfg = ctx.train.config(kind, seed);
+        let run = run_dir(&ctx.root, &cfg)?;
         let done = soe_models::train::last_epoch(&run).unwrap_or(0);
         if done < cfg.epochs {
             if ctx.shard.is_some_and(|s| !s.mine(seed as usize)) {
@@ -389,7 +386,8 @@ pub fn run(a: &PipelineArgs) -> Result<()> {
     };
     let shard = a.shard.as_deref().map(Shard::parse).transpose()?;
     let root = a.out.join(&a.profile);
-    disk::check(&a.profile, &cfg, planners.len(), &root)?;
+    let train = train_profile(&a.profile, a.train_config.as_deref())?;
+    disk::check(&a.profile, &cfg, &train, planners.len(), &root)?;
     let data = world(&a.profile, &root)?;
     let manifest: serde_json::Value = serde_json::from_str(
         &std::fs::read_to_string(data.join("manifest.json")).context("manifest.json")?,
@@ -404,6 +402,7 @@ pub fn run(a: &PipelineArgs) -> Result<()> {
         data,
         profile: a.profile.clone(),
         cfg,
+        train,
         store,
         shard,
         jobs: a.jobs.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get())),

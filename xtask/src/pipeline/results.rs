@@ -113,8 +113,20 @@ pub struct PlannerResults {
     pub triples: Option<Vec<TripleRow>>,
     pub ablation: Option<Ablation>,
     pub robustness: Option<Robustness>,
+    /// Whether the pair chosen on the selection split holds on a held-out split.
+    pub transfer: Option<Transfer>,
     #[serde(skip)]
     pub records: Vec<Record>,
+}
+
+/// The selected models' matrix on a held-out split and its theta against the selection split's.
+#[derive(Debug, Clone, Serialize)]
+pub struct Transfer {
+    pub split: String,
+    /// Means on the held-out split, row a, column b.
+    pub matrix: Vec<Vec<f64>>,
+    #[serde(flatten)]
+    pub result: soe_compose::SelectionTransfer,
 }
 
 #[derive(Debug, Clone, Serialize)]
@@ -307,6 +319,19 @@ pub fn print_tables(ctx: &Ctx, r: &Results) {
                 .map(|s| format!("n={}: {:.2} ({})", s.n, 100.0 * s.score, signed(s.theta)))
                 .collect();
             println!("n sweep of the best pair: {}", cells.join(", "));
+        }
+        if let Some(t) = &pr.transfer {
+            let r = &t.result;
+            println!(
+                "selection transfer to {}: Spearman rho of theta over {} ordered pairs = {:+.2}; chosen pair theta {} on {} and {} on {}",
+                t.split,
+                r.pairs.len(),
+                r.spearman,
+                signed(r.chosen_theta_select),
+                pr.select_split,
+                signed(r.chosen_theta_heldout),
+                t.split
+            );
         }
         if let Some(rb) = &pr.robustness {
             println!(
