@@ -1,4 +1,4 @@
-//! The Argoverse 2 motion-forecasting scenario in shared/data/real.
+//! The Argoverse 2 motion-forecasting scenario in tests/data/argoverse2.
 #![allow(clippy::unwrap_used, clippy::expect_used)] // test helpers outside #[test] fns
 mod common;
 use soe_scenario::AgentMode;

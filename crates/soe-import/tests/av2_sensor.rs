@@ -1,4 +1,4 @@
-//! The Argoverse 2 sensor-log annotations in shared/data/real.
+//! The Argoverse 2 sensor-log annotations in tests/data/argoverse2.
 #![allow(clippy::unwrap_used, clippy::expect_used)] // test helpers outside #[test] fns
 mod common;
 use soe_scenario::AgentMode;

@@ -1,4 +1,4 @@
-//! The two CommonRoad (NGSIM) scenarios in shared/data/real.
+//! The two CommonRoad (NGSIM) scenarios in tests/data/commonroad.
 #![allow(clippy::unwrap_used, clippy::expect_used)] // test helpers outside #[test] fns
 mod common;
 use soe_scenario::AgentMode;

@@ -1,4 +1,4 @@
-//! Shared helpers: the real data folder (fail loudly when missing) and the closed-loop checks.
+//! Shared helpers: the real test-data folders (fail loudly when missing) and the closed-loop checks.
 #![allow(dead_code, clippy::unwrap_used, clippy::expect_used)] // helpers outside #[test] fns
 
 use soe_metrics::{MetricConfig, ScenarioScore, score_batch};
@@ -6,13 +6,16 @@ use soe_scenario::{AgentMode, MapIndex, Scenario};
 use soe_sim::{Episode, SimConfig, simulate_batch};
 use std::path::PathBuf;
 
-/// `<repo>/../shared/data/real/<sub>`; panics with a clear message when it is missing.
+/// The real recorded files the tests read, committed beside them: `tests/data/commonroad/`
+/// (BSD-3-Clause, with its NOTICE and licence) and `tests/data/argoverse2/<sub>` (CC BY-NC-SA
+/// 4.0, see its README; not in the published crate). Panics with a clear message when missing.
 pub fn real(sub: &str) -> PathBuf {
-    let p = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data/real").join(sub);
+    let data = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/data");
+    let p = if sub == "commonroad" { data.join(sub) } else { data.join("argoverse2").join(sub) };
     assert!(
         p.exists(),
-        "the real-data files are missing: expected {} (shared/data/real beside the repository; \
-         see docs/import.md)",
+        "the real-data test files are missing: expected {} (committed under \
+         crates/soe-import/tests/data; the Argoverse 2 ones are not in the published crate)",
         p.display()
     );
     p
