@@ -58,6 +58,18 @@ pub enum ImportError {
         /// The id referenced.
         id: String,
     },
+    /// A reference (a token, a map fid) that names no row of the table it points into.
+    #[error("{}: {place}: {what} {id} names no row", file.display())]
+    Dangling {
+        /// The file.
+        file: PathBuf,
+        /// The table or layer, column and row holding the reference.
+        place: String,
+        /// What is referenced (`ego_pose token`, `track token`, `boundaries fid`).
+        what: &'static str,
+        /// The reference (hex token or fid).
+        id: String,
+    },
     /// A NaN or infinite number where a coordinate, angle, size or time is expected.
     #[error("{}: {place}: {value} is not a finite number", file.display())]
     NonFinite {

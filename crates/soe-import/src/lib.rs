@@ -1,6 +1,7 @@
-//! Real recorded traffic to soe scenarios (`docs/import.md`): Argoverse 2 motion-forecasting
-//! scenarios and sensor-log annotations (feature `av2`, on by default: parquet and Arrow IPC
-//! readers), and CommonRoad XML (always).
+//! Real recorded traffic to soe scenarios (`docs/import.md`): nuPlan log databases and
+//! GeoPackage maps (feature `nuplan`, on by default: SQLite bundled), Argoverse 2
+//! motion-forecasting scenarios and sensor-log annotations (feature `av2`, on by default:
+//! parquet and Arrow IPC readers), and CommonRoad XML (always).
 //!
 //! Every importer keeps the log's real length, uses its first 2 s as history, takes the ego
 //! at the rear axle of nuPlan's Pacifica, and returns a scenario that passes
@@ -16,6 +17,8 @@ mod av2_sensor;
 mod commonroad;
 mod error;
 mod mapbuild;
+#[cfg(feature = "nuplan")]
+pub mod nuplan;
 
 pub use assemble::{EGO, HISTORY_STEPS, MIN_ITERATIONS};
 #[cfg(feature = "av2")]
