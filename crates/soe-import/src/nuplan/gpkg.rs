@@ -69,7 +69,10 @@ fn wkb(r: &mut Reader<'_>) -> Result<Geometry, String> {
         0 => false,
         1 => true,
         o => {
-            return Err(format!("WKB byte-order byte {o} at byte {} is neither 0 nor 1", r.pos - 1));
+            return Err(format!(
+                "WKB byte-order byte {o} at byte {} is neither 0 nor 1",
+                r.pos - 1
+            ));
         }
     };
     let raw = r.u32()?;

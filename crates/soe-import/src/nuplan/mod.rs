@@ -52,6 +52,10 @@ pub struct NuplanOptions {
     pub map_version: String,
     /// Crop radius around the expert's positions, m.
     pub crop_radius_m: f64,
+    /// Keep the city's UTM coordinates; by default the scenario is moved by a whole-kilometre
+    /// origin near the ego's start ([`Imported::origin`]): the subtraction is exact, and the
+    /// simulator then works on metre-sized numbers as it does on the synthetic world.
+    pub keep_utm: bool,
 }
 
 impl Default for NuplanOptions {
@@ -61,6 +65,7 @@ impl Default for NuplanOptions {
             filter: DbFilter::default(),
             map_version: MAP_VERSION.into(),
             crop_radius_m: CROP_RADIUS_M,
+            keep_utm: false,
         }
     }
 }
@@ -72,6 +77,9 @@ pub struct Imported {
     pub scenario: Scenario,
     /// The route repair's report (empty when the scene's route was fine).
     pub route_repair: RouteRepair,
+    /// The UTM point subtracted from every coordinate (zero with `keep_utm`); also written at
+    /// the end of the map name (`<map> utm11n+664000+3999000`).
+    pub origin: soe_scenario::geometry::Point,
 }
 
 /// An open log DB with its frame clock and discovered scenarios.
@@ -162,7 +170,25 @@ fn assemble(
     opts: &NuplanOptions,
 ) -> Result<Imported, ImportError> {
     let pts: Vec<_> = log.ego.iter().map(|e| e.pose.point()).collect();
-    let map = crop(&nmap.map, Region::around(&pts, opts.crop_radius_m));
+    let mut map = crop(&nmap.map, Region::around(&pts, opts.crop_radius_m));
+    let mut log = log;
+    let t0 = log.ego.get(log.t0_index).map(|e| e.pose.point()).unwrap_or_default();
+    let origin = if opts.keep_utm {
+        soe_scenario::geometry::Point::ZERO
+    } else {
+        (t0 / 1000.0).floor() * 1000.0
+    };
+    if origin != soe_scenario::geometry::Point::ZERO {
+        shift(&mut map, &mut log, -origin);
+        map.name = format!(
+            "{} utm{}{}+{:.0}+{:.0}",
+            map.name,
+            nmap.zone.zone,
+            if nmap.zone.north { "n" } else { "s" },
+            origin.x,
+            origin.y
+        );
+    }
     let connectors: HashSet<u32> = map.lane_connectors.iter().map(|c| c.id).collect();
     let traffic_lights: Vec<TrafficLightSeries> = log
         .lights
@@ -176,8 +202,8 @@ fn assemble(
         map.roadblocks.iter().filter(|b| !b.is_connector).map(|b| b.id).collect();
     let ids: Vec<u32> =
         log.roadblock_ids.iter().filter_map(|&f| nmap.roadblock_id(f, &groups)).collect();
-    let t0 = log.ego.get(log.t0_index).map(|e| e.pose).unwrap_or_default();
-    let (roadblocks, route_repair) = repair_route(&map, &ids, t0);
+    let start = log.ego.get(log.t0_index).map(|e| e.pose).unwrap_or_default();
+    let (roadblocks, route_repair) = repair_route(&map, &ids, start);
     let scenario_type = row
         .scenario_type
         .as_deref()
@@ -216,7 +242,39 @@ fn assemble(
             "no route roadblock on the map",
         ));
     }
-    Ok(Imported { scenario, route_repair })
+    Ok(Imported { scenario, route_repair, origin })
+}
+
+/// Moves the map and the log by `d`.
+fn shift(
+    map: &mut soe_scenario::Map,
+    log: &mut log::ScenarioLog,
+    d: soe_scenario::geometry::Point,
+) {
+    let f = |v: &mut Vec<soe_scenario::geometry::Point>| v.iter_mut().for_each(|p| *p += d);
+    for l in &mut map.lanes {
+        f(&mut l.centerline);
+        f(&mut l.left_boundary);
+        f(&mut l.right_boundary);
+    }
+    for l in &mut map.lane_connectors {
+        f(&mut l.centerline);
+        f(&mut l.left_boundary);
+        f(&mut l.right_boundary);
+    }
+    map.drivable_area.iter_mut().for_each(f);
+    map.crosswalks.iter_mut().for_each(|c| f(&mut c.polygon));
+    map.stop_lines.iter_mut().for_each(|c| f(&mut c.polygon));
+    map.intersections.iter_mut().for_each(|c| f(&mut c.polygon));
+    for e in &mut log.ego {
+        (e.pose.x, e.pose.y) = (e.pose.x + d.x, e.pose.y + d.y);
+    }
+    if let Some(g) = log.goal.as_mut() {
+        (g.x, g.y) = (g.x + d.x, g.y + d.y);
+    }
+    for s in log.agents.iter_mut().flat_map(|a| a.states.iter_mut().flatten()) {
+        (s.x, s.y) = (s.x + d.x, s.y + d.y);
+    }
 }
 
 /// The `map.gpkg` of a map name under the maps root: `<root>/<map_version>.json` gives the

@@ -468,7 +468,17 @@ pub fn write_gpkg(
             }
         }
     }
+    let lane_ids: std::collections::HashSet<u32> = map.lanes.iter().map(|l| l.id).collect();
     for (k, l) in map.lanes.iter().enumerate() {
+        if let Some(n) = l.successors.iter().chain(&l.predecessors).find(|n| lane_ids.contains(n)) {
+            return Err(ImportError::content(
+                &file,
+                format!("lane {}", l.id),
+                format!(
+                    "links lane {n} directly: nuPlan lanes connect only through lane connectors"
+                ),
+            ));
+        }
         let lb =
             boundary(&tx, &l.left_boundary, k % 3 == 1, &mut blob).map_err(|e| err(&file, e))?;
         let rb = boundary(&tx, &l.right_boundary, false, &mut blob).map_err(|e| err(&file, e))?;
