@@ -1,5 +1,6 @@
-//! `cargo xtask import av2|av2-sensor|commonroad FILES... --out DIR`: real recorded logs to
-//! soe scenario files (`docs/import.md`).
+//! `cargo xtask import av2|av2-sensor|commonroad FILES... --out DIR` and `cargo xtask import
+//! nuplan --db FILE_OR_DIR --maps DIR [--types ...] [--tokens FILE] --out DIR`: real recorded
+//! logs to soe scenario files (`docs/import.md`).
 
 use anyhow::{Context, Result, bail};
 use clap::{Args, ValueEnum};
@@ -14,6 +15,8 @@ pub enum Format {
     Av2Sensor,
     /// CommonRoad XML scenario files.
     Commonroad,
+    /// nuPlan log databases (`--db`) with their GeoPackage maps (`--maps`).
+    Nuplan,
 }
 
 #[derive(Args, Debug)]
@@ -21,12 +24,13 @@ pub struct ImportArgs {
     /// Source format.
     #[arg(value_enum)]
     pub format: Format,
-    /// Files or folders to import.
-    #[arg(required = true)]
+    /// Files or folders to import (av2, av2-sensor, commonroad).
     pub files: Vec<PathBuf>,
     /// Output folder for the scenario .ron files.
     #[arg(long)]
     pub out: PathBuf,
+    #[command(flatten)]
+    pub nuplan: crate::import_nuplan::NuplanArgs,
 }
 
 /// The files in `dir` whose name matches `pred`, sorted.
@@ -97,6 +101,12 @@ fn import_one(format: Format, path: &Path) -> Result<Vec<Scenario>> {
 }
 
 pub fn run(a: &ImportArgs) -> Result<()> {
+    if let Format::Nuplan = a.format {
+        return crate::import_nuplan::run(&a.nuplan, &a.out);
+    }
+    if a.files.is_empty() {
+        bail!("give the files or folders to import");
+    }
     std::fs::create_dir_all(&a.out)
         .with_context(|| format!("{}: cannot create", a.out.display()))?;
     let mut n = 0;

@@ -4,6 +4,7 @@ mod bench;
 mod ci;
 mod generate;
 mod import;
+mod import_nuplan;
 mod metrics;
 mod pipeline;
 mod render;

@@ -67,5 +67,6 @@ mod av2_motion;
 mod av2_sensor;
 mod checkpoint;
 mod commonroad;
+mod nuplan;
 mod regression;
 mod scenario;

@@ -43,6 +43,11 @@ pub struct PipelineConfig {
     pub batch: usize,
     /// Bootstrap and permutation settings.
     pub stats: StatsConfig,
+    /// Scenario folders to run on instead of the synthetic world: `DATA/<split>/*.ron` for
+    /// `train`, `train-val`, `val` and `test` (e.g. `cargo xtask import nuplan` output, with
+    /// Val14 as `val`; `docs/import.md`). `None`: the profile's synthetic world.
+    #[serde(default)]
+    pub data: Option<std::path::PathBuf>,
 }
 
 impl PipelineConfig {
@@ -66,6 +71,7 @@ impl PipelineConfig {
             selection_robustness: false,
             batch: 128,
             stats: StatsConfig::default(),
+            data: None,
         };
         Ok(match name {
             "tiny" => Self {

@@ -390,11 +390,14 @@ pub fn run(a: &PipelineArgs) -> Result<()> {
     let shard = a.shard.as_deref().map(Shard::parse).transpose()?;
     let root = a.out.join(&a.profile);
     disk::check(&a.profile, &cfg, planners.len(), &root)?;
-    let data = world(&a.profile, &root)?;
-    let manifest: serde_json::Value = serde_json::from_str(
-        &std::fs::read_to_string(data.join("manifest.json")).context("manifest.json")?,
-    )
-    .context("manifest.json")?;
+    let (data, manifest) = match &cfg.data {
+        Some(d) => (d.clone(), folder_manifest(d)?),
+        None => {
+            let data = world(&a.profile, &root)?;
+            let text = std::fs::read_to_string(data.join("manifest.json")).context("manifest.json")?;
+            (data, serde_json::from_str(&text).context("manifest.json")?)
+        }
+    };
     let world_hash =
         manifest.get("content_hash").and_then(|v| v.as_str()).unwrap_or("unknown").to_string();
     println!("pipeline {}: world {} in {}", a.profile, world_hash, data.display());
@@ -428,6 +431,28 @@ pub fn run(a: &PipelineArgs) -> Result<()> {
         }
         Err(e) => Err(e),
     }
+}
+
+/// The manifest of scenario folders given by `data` in the config (imported logs): their own
+/// `manifest.json` if there is one, else a content hash over every split's file names and sizes.
+fn folder_manifest(data: &std::path::Path) -> Result<serde_json::Value> {
+    if let Ok(text) = std::fs::read_to_string(data.join("manifest.json")) {
+        return serde_json::from_str(&text).context("manifest.json");
+    }
+    let mut h = soe_synth::generate::Fnv::default();
+    for split in ["train", "train-val", "val", "test"] {
+        let dir = data.join(split);
+        let Ok(entries) = std::fs::read_dir(&dir) else { continue }; // a split the run may not use
+        let mut files: Vec<(String, u64)> = entries
+            .filter_map(|e| e.ok())
+            .filter_map(|e| Some((e.file_name().to_string_lossy().into_owned(), e.metadata().ok()?.len())))
+            .collect();
+        files.sort();
+        for (name, len) in files {
+            h.write(format!("{split}/{name}:{len};").as_bytes());
+        }
+    }
+    Ok(serde_json::json!({ "content_hash": h.hex(), "source": data.display().to_string() }))
 }
 
 fn run_stages(ctx: &mut Ctx, planners: &[Learned], manifest: &serde_json::Value) -> Result<()> {

@@ -7,6 +7,7 @@ mod crop;
 mod db;
 mod filter;
 mod gpkg;
+mod layer;
 mod log;
 mod map;
 mod queries;
