@@ -97,6 +97,7 @@ fn import_one(format: Format, path: &Path) -> Result<Vec<Scenario>> {
             };
             files.iter().map(|f| Ok(soe_import::import_commonroad(f)?)).collect()
         }
+        Format::Nuplan => bail!("nuplan imports with --db and --maps (crate::import_nuplan)"),
     }
 }
 

@@ -55,11 +55,8 @@ pub fn run(a: &NuplanArgs, out: &Path) -> Result<()> {
         bail!("import nuplan needs --db FILE_OR_DIR and --maps DIR");
     };
     let t = std::time::Instant::now();
-    let mut opts = NuplanOptions {
-        crop_radius_m: a.radius,
-        keep_utm: a.utm,
-        ..NuplanOptions::default()
-    };
+    let mut opts =
+        NuplanOptions { crop_radius_m: a.radius, keep_utm: a.utm, ..NuplanOptions::default() };
     opts.filter.include_invalid_goals = a.invalid_goals;
     let mut files = dbs(db)?;
     if let Some(f) = &a.tokens {
@@ -119,7 +116,10 @@ pub fn run(a: &NuplanArgs, out: &Path) -> Result<()> {
                     soe_scenario::io::save_scenario(&imp.scenario, &file)?;
                     if imp.route_repair.changed() {
                         repaired += 1;
-                        bar.println(format!("{}: route repaired: {:?}", imp.scenario.id, imp.route_repair));
+                        bar.println(format!(
+                            "{}: route repaired: {:?}",
+                            imp.scenario.id, imp.route_repair
+                        ));
                     }
                     imported += 1;
                 }
@@ -142,7 +142,10 @@ pub fn run(a: &NuplanArgs, out: &Path) -> Result<()> {
         skipped.values().sum::<usize>()
     );
     for (class, n) in &skipped {
-        println!("  skipped {n}: {class} (first: {})", first_reason.get(class).map_or("", |s| s.as_str()));
+        println!(
+            "  skipped {n}: {class} (first: {})",
+            first_reason.get(class).map_or("", |s| s.as_str())
+        );
     }
     Ok(())
 }

@@ -14,16 +14,23 @@ use std::path::PathBuf;
 
 #[test]
 fn real_nuplan_logs_import_and_replay() {
-    let (Ok(data), Ok(maps)) = (std::env::var("NUPLAN_DATA_ROOT"), std::env::var("NUPLAN_MAPS_ROOT")) else {
+    let (Ok(data), Ok(maps)) =
+        (std::env::var("NUPLAN_DATA_ROOT"), std::env::var("NUPLAN_MAPS_ROOT"))
+    else {
         println!("NUPLAN_DATA_ROOT / NUPLAN_MAPS_ROOT not set: the real-data test is skipped");
         return;
     };
     let db = std::env::var("NUPLAN_DB")
         .map(PathBuf::from)
         .unwrap_or_else(|_| PathBuf::from(&data).join("nuplan-v1.1/splits/mini"));
-    let cap: usize = std::env::var("NUPLAN_MAX_SCENARIOS").ok().and_then(|v| v.parse().ok()).unwrap_or(200);
+    let cap: usize =
+        std::env::var("NUPLAN_MAX_SCENARIOS").ok().and_then(|v| v.parse().ok()).unwrap_or(200);
     let mut files: Vec<PathBuf> = if db.is_dir() {
-        std::fs::read_dir(&db).unwrap().filter_map(|e| e.ok().map(|e| e.path())).filter(|p| p.extension().is_some_and(|e| e == "db")).collect()
+        std::fs::read_dir(&db)
+            .unwrap()
+            .filter_map(|e| e.ok().map(|e| e.path()))
+            .filter(|p| p.extension().is_some_and(|e| e == "db"))
+            .collect()
     } else {
         vec![db.clone()]
     };
@@ -37,7 +44,9 @@ fn real_nuplan_logs_import_and_replay() {
     'logs: for f in &files {
         let log = NuplanLog::open(f, &opts).unwrap_or_else(|e| panic!("{e}"));
         found += log.scenarios.len();
-        let map = cache.get(std::path::Path::new(&maps), &log.map_name, &opts).unwrap_or_else(|e| panic!("{e}"));
+        let map = cache
+            .get(std::path::Path::new(&maps), &log.map_name, &opts)
+            .unwrap_or_else(|e| panic!("{e}"));
         for row in &log.scenarios {
             match log.import(row, &map, &opts) {
                 Ok(i) => imported.push(i.scenario),
@@ -52,7 +61,11 @@ fn real_nuplan_logs_import_and_replay() {
         }
     }
     let secs = t.elapsed().as_secs_f64();
-    println!("{} DB(s), {found} scenarios found, {} imported in {secs:.1} s, skipped {skipped:?}", files.len(), imported.len());
+    println!(
+        "{} DB(s), {found} scenarios found, {} imported in {secs:.1} s, skipped {skipped:?}",
+        files.len(),
+        imported.len()
+    );
     assert!(!imported.is_empty(), "nothing imported");
     for mode in [AgentMode::NonReactive, AgentMode::Reactive] {
         let scores: Vec<f64> = imported.iter().map(|s| common::run(s, "log", mode).score).collect();

@@ -11,7 +11,9 @@ fn valid(case: &str) -> (PathBuf, PathBuf, PathBuf) {
     let dir = tmp_dir().join(format!("nuplan-{case}"));
     let _ = std::fs::remove_dir_all(&dir);
     let s = soe_scenario::builder::red_light_scenario(4.0);
-    let (db, _) = write_nuplan(&s, &dir.join("db"), "log", &dir.join("maps"), &WriteOptions::default()).unwrap();
+    let (db, _) =
+        write_nuplan(&s, &dir.join("db"), "log", &dir.join("maps"), &WriteOptions::default())
+            .unwrap();
     let gpkg = dir.join("maps/signalised_road/9.15.1915/map.gpkg");
     (db, gpkg, dir.join("maps"))
 }
@@ -46,13 +48,19 @@ fn nuplan_db_structure() {
     let (db, _, maps) = valid("missing-table");
     edit(&db, "DROP TABLE track;");
     let e = import_err(&db, &maps);
-    assert!(matches!(&e, ImportError::Missing { what: "table", name, .. } if name == "track"), "{e:?}");
+    assert!(
+        matches!(&e, ImportError::Missing { what: "table", name, .. } if name == "track"),
+        "{e:?}"
+    );
     names(&e, &db, &["table", "track"]);
 
     let (db, _, maps) = valid("missing-column");
     edit(&db, "ALTER TABLE ego_pose DROP COLUMN qw;");
     let e = import_err(&db, &maps);
-    assert!(matches!(&e, ImportError::Missing { what: "column", name, .. } if name == "ego_pose.qw"), "{e:?}");
+    assert!(
+        matches!(&e, ImportError::Missing { what: "column", name, .. } if name == "ego_pose.qw"),
+        "{e:?}"
+    );
     names(&e, &db, &["ego_pose.qw"]);
 
     let (db, _, maps) = valid("truncated");
@@ -79,14 +87,23 @@ fn nuplan_db_values() {
     let (db, _, maps) = valid("dangling-ego-pose");
     edit(&db, "UPDATE lidar_pc SET ego_pose_token = X'DEADBEEF00000000' WHERE rowid = 100;");
     let e = import_err(&db, &maps);
-    assert!(matches!(&e, ImportError::Dangling { what: "ego_pose token", id, .. } if id == "deadbeef00000000"), "{e:?}");
+    assert!(
+        matches!(&e, ImportError::Dangling { what: "ego_pose token", id, .. } if id == "deadbeef00000000"),
+        "{e:?}"
+    );
     names(&e, &db, &["table lidar_pc", "ego_pose_token", "deadbeef00000000"]);
 
     let (db, _, maps) = valid("dangling-track");
     // The base has no agents: one box whose track is not in `track`.
-    edit(&db, "INSERT INTO lidar_box SELECT X'01', token, X'0102', NULL, NULL, 664030.0, 3999000.0, 0, 2, 4.5, 1.5, 0, 0, 0, 0, 1 FROM lidar_pc LIMIT 1 OFFSET 120;");
+    edit(
+        &db,
+        "INSERT INTO lidar_box SELECT X'01', token, X'0102', NULL, NULL, 664030.0, 3999000.0, 0, 2, 4.5, 1.5, 0, 0, 0, 0, 1 FROM lidar_pc LIMIT 1 OFFSET 120;",
+    );
     let e = import_err(&db, &maps);
-    assert!(matches!(&e, ImportError::Dangling { what: "track token", id, .. } if id == "0102"), "{e:?}");
+    assert!(
+        matches!(&e, ImportError::Dangling { what: "track token", id, .. } if id == "0102"),
+        "{e:?}"
+    );
     names(&e, &db, &["table lidar_box", "track_token", "0102"]);
 
     let (db, _, maps) = valid("infinite");
@@ -107,7 +124,10 @@ fn nuplan_gpkg() {
     let (_, gpkg, _) = valid("not-wkb");
     edit(&gpkg, "UPDATE lanes_polygons SET geom = X'47500001E6100000DEADBEEF' WHERE fid = 3;");
     let e = read_map(&gpkg, "signalised_road").unwrap_err();
-    assert!(matches!(e, ImportError::Malformed { format: "GeoPackage geometry (GP header + WKB)", .. }), "{e:?}");
+    assert!(
+        matches!(e, ImportError::Malformed { format: "GeoPackage geometry (GP header + WKB)", .. }),
+        "{e:?}"
+    );
     names(&e, &gpkg, &["layer lanes_polygons fid 3", "geom"]);
 
     let (_, gpkg, _) = valid("not-gp");
@@ -119,18 +139,27 @@ fn nuplan_gpkg() {
     let (_, gpkg, _) = valid("no-meta");
     edit(&gpkg, "DELETE FROM meta WHERE key = 'projectedCoordSystem';");
     let e = read_map(&gpkg, "signalised_road").unwrap_err();
-    assert!(matches!(&e, ImportError::Missing { what: "meta row", name, .. } if name == "projectedCoordSystem"), "{e:?}");
+    assert!(
+        matches!(&e, ImportError::Missing { what: "meta row", name, .. } if name == "projectedCoordSystem"),
+        "{e:?}"
+    );
     names(&e, &gpkg, &["projectedCoordSystem"]);
 
     let (_, gpkg, _) = valid("missing-layer");
     edit(&gpkg, "DROP TABLE lane_connectors;");
     let e = read_map(&gpkg, "signalised_road").unwrap_err();
-    assert!(matches!(&e, ImportError::Missing { what: "table", name, .. } if name == "lane_connectors"), "{e:?}");
+    assert!(
+        matches!(&e, ImportError::Missing { what: "table", name, .. } if name == "lane_connectors"),
+        "{e:?}"
+    );
 
     let (_, gpkg, _) = valid("dangling-boundary");
     edit(&gpkg, "UPDATE lanes_polygons SET left_boundary_fid = 99999 WHERE fid = 1;");
     let e = read_map(&gpkg, "signalised_road").unwrap_err();
-    assert!(matches!(&e, ImportError::Dangling { what: "boundaries fid", id, .. } if id == "99999"), "{e:?}");
+    assert!(
+        matches!(&e, ImportError::Dangling { what: "boundaries fid", id, .. } if id == "99999"),
+        "{e:?}"
+    );
     names(&e, &gpkg, &["layer lanes_polygons fid 1", "left_boundary_fid"]);
 
     let (_, gpkg, _) = valid("wrong-fid-type");
@@ -148,9 +177,15 @@ fn nuplan_scenario_filter_yaml() {
     names(&e, &p, &["line", "column"]);
     let p = corpus("nuplan_filter/wrong_type_tokens.yaml");
     let e = soe_import::nuplan::read_scenario_filter(&p).unwrap_err();
-    assert!(matches!(&e, ImportError::WrongType { place, .. } if place == "scenario_tokens"), "{e:?}");
+    assert!(
+        matches!(&e, ImportError::WrongType { place, .. } if place == "scenario_tokens"),
+        "{e:?}"
+    );
     names(&e, &p, &["scenario_tokens"]);
     let p = corpus("nuplan_filter/wrong_type_goals.yaml");
     let e = soe_import::nuplan::read_scenario_filter(&p).unwrap_err();
-    assert!(matches!(&e, ImportError::WrongType { place, .. } if place == "remove_invalid_goals"), "{e:?}");
+    assert!(
+        matches!(&e, ImportError::WrongType { place, .. } if place == "remove_invalid_goals"),
+        "{e:?}"
+    );
 }

@@ -394,7 +394,8 @@ pub fn run(a: &PipelineArgs) -> Result<()> {
         Some(d) => (d.clone(), folder_manifest(d)?),
         None => {
             let data = world(&a.profile, &root)?;
-            let text = std::fs::read_to_string(data.join("manifest.json")).context("manifest.json")?;
+            let text =
+                std::fs::read_to_string(data.join("manifest.json")).context("manifest.json")?;
             (data, serde_json::from_str(&text).context("manifest.json")?)
         }
     };
@@ -445,7 +446,9 @@ fn folder_manifest(data: &std::path::Path) -> Result<serde_json::Value> {
         let Ok(entries) = std::fs::read_dir(&dir) else { continue }; // a split the run may not use
         let mut files: Vec<(String, u64)> = entries
             .filter_map(|e| e.ok())
-            .filter_map(|e| Some((e.file_name().to_string_lossy().into_owned(), e.metadata().ok()?.len())))
+            .filter_map(|e| {
+                Some((e.file_name().to_string_lossy().into_owned(), e.metadata().ok()?.len()))
+            })
             .collect();
         files.sort();
         for (name, len) in files {

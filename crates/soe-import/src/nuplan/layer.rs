@@ -156,7 +156,13 @@ impl Reader<'_> {
         }
     }
     /// A comma-separated fid list (TEXT), empty items dropped.
-    pub(crate) fn list(&self, layer: &str, f: &Feature, i: usize, col: &str) -> Result<Vec<i64>, ImportError> {
+    pub(crate) fn list(
+        &self,
+        layer: &str,
+        f: &Feature,
+        i: usize,
+        col: &str,
+    ) -> Result<Vec<i64>, ImportError> {
         use rusqlite::types::Value;
         match &f.vals[i] {
             Value::Null => Ok(Vec::new()),
@@ -182,7 +188,12 @@ impl Reader<'_> {
             }),
         }
     }
-    pub(crate) fn shape(&self, layer: &str, f: &Feature, want: &'static str) -> Result<Geometry, ImportError> {
+    pub(crate) fn shape(
+        &self,
+        layer: &str,
+        f: &Feature,
+        want: &'static str,
+    ) -> Result<Geometry, ImportError> {
         f.geom.clone().ok_or_else(|| ImportError::WrongType {
             file: self.file.to_path_buf(),
             place: format!("layer {layer} fid {} column geom", f.fid),

@@ -9,8 +9,8 @@ use super::utm::UtmZone;
 use crate::error::ImportError;
 use soe_scenario::geometry::Point;
 use soe_scenario::{
-    Crosswalk, Intersection, IntersectionType, Lane, LaneConnector, LaneId, Map, Polygon,
-    Roadblock, StopLine, StopLineType, TurnType,
+    Crosswalk, Intersection, IntersectionType, Lane, LaneConnector, LaneId, Map, Roadblock,
+    StopLine, StopLineType, TurnType,
 };
 use std::collections::{BTreeMap, HashMap, HashSet};
 use std::path::{Path, PathBuf};
@@ -49,7 +49,6 @@ impl NuplanMap {
         }
     }
 }
-
 
 /// A boundary oriented along the centreline (reversed when its reverse fits the centreline's
 /// ends better, as py123d's `align_boundary_direction`).
