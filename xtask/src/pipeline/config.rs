@@ -47,6 +47,11 @@ pub struct PipelineConfig {
     pub batch: usize,
     /// Bootstrap and permutation settings.
     pub stats: StatsConfig,
+    /// Scenario folders to run on instead of the synthetic world: `DATA/<split>/*.ron` for
+    /// `train`, `train-val`, `val` and `test` (e.g. `cargo xtask import nuplan` output, with
+    /// Val14 as `val`; `docs/import.md`). `None`: the profile's synthetic world.
+    #[serde(default)]
+    pub data: Option<std::path::PathBuf>,
 }
 
 impl PipelineConfig {
@@ -71,6 +76,7 @@ impl PipelineConfig {
             transfer_split: Some("val".into()),
             batch: 128,
             stats: StatsConfig::default(),
+            data: None,
         };
         Ok(match name {
             "tiny" => Self {
