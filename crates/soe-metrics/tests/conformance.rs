@@ -1,5 +1,5 @@
 //! Conformance with the nuPlan devkit's own metric test fixtures
-//! (`shared/data/nuplan-metric-fixtures`, 45 JSON cases).
+//! (`tests/data/nuplan-metric-fixtures`, 45 JSON cases, Apache-2.0, see its NOTICE.md).
 //!
 //! The harness reproduces `nuplan/planning/metrics/utils/testing_utils.py`:
 //! - history = `[ego] + ego_future_states`, rear-axle states built with yaw rate and yaw
@@ -36,7 +36,7 @@ use soe_scenario::{
 use std::path::{Path, PathBuf};
 
 fn fixtures_dir() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data/nuplan-metric-fixtures")
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/nuplan-metric-fixtures")
 }
 
 fn all_cases(dir: &Path) -> Vec<PathBuf> {
@@ -521,8 +521,8 @@ fn devkit_metric_fixtures() {
     let dir = fixtures_dir();
     assert!(
         dir.is_dir(),
-        "the nuPlan metric fixtures are missing: expected them at {} (shared/data/nuplan-metric-fixtures \
-         beside the repository); this test must not be skipped",
+        "the nuPlan metric fixtures are missing: expected them at {} (committed \
+         with the crate); this test must not be skipped",
         dir.display()
     );
     let cases = all_cases(&dir);
