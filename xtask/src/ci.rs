@@ -1,4 +1,4 @@
-//! `cargo xtask ci`: the checks a submission must pass.
+//! `cargo xtask ci`: the checks a submission must pass: rustfmt, clippy, then `cargo xtask test`.
 
 use anyhow::{Result, bail};
 use std::process::Command;
@@ -15,12 +15,14 @@ fn step(name: &str, args: &[&str]) -> Result<()> {
 }
 
 pub fn run() -> Result<()> {
+    // Before anything is built: a missing browser stops here, not after the clippy build.
+    crate::test_cmd::ensure_chromium(true)?;
     step("rustfmt", &["fmt", "--all", "--", "--check"])?;
     step(
         "clippy",
         &["clippy", "--workspace", "--all-targets", "--release", "--", "-D", "warnings"],
     )?;
-    step("tests", &["test", "--workspace", "--release"])?;
+    crate::test_cmd::cargo_test(&[])?;
     eprintln!("ci: all checks passed");
     Ok(())
 }

@@ -6,10 +6,12 @@ mod generate;
 mod import;
 mod metrics;
 mod pipeline;
+mod progress;
 mod render;
 mod report;
 mod sim;
 mod stats;
+mod test_cmd;
 mod train;
 
 use anyhow::Result;
@@ -51,7 +53,10 @@ enum Cmd {
     Import(import::ImportArgs),
     /// Model latency and training throughput, Burn and (--torch) PyTorch side by side.
     Bench(bench::BenchArgs),
-    /// rustfmt --check, clippy -D warnings and the workspace tests, as CI runs them.
+    /// The workspace tests as CI runs them (`cargo test --workspace --release`), getting Debian's
+    /// chromium for the report's browser test first when it is missing.
+    Test(test_cmd::TestArgs),
+    /// rustfmt --check, clippy -D warnings, then what `test` does.
     Ci,
 }
 
@@ -82,6 +87,7 @@ fn main() -> Result<()> {
         Cmd::Stats(a) => stats::run_stats(&a),
         Cmd::Merge(a) => stats::run_merge(&a),
         Cmd::Bench(a) => bench::run(&a),
+        Cmd::Test(a) => test_cmd::run(&a),
         Cmd::Ci => ci::run(),
     }
 }

@@ -1,8 +1,8 @@
 #![allow(clippy::unwrap_used, clippy::zombie_processes)] // test harness: a failed spawn or kill is a test failure
 //! End to end: the report of a small run opened in headless Chromium (Debian's `chromium`;
-//! `.ci/run` installs it). The page's script must have run (it marks `<body>`), every figure
-//! must have loaded, the console must stay silent, and the screenshot must show something.
-//! A missing browser fails the test: CI installs it, and a skipped check proves nothing.
+//! `cargo xtask test`, the README's test command, installs it). The page's script must have run
+//! (it marks `<body>`), every figure must have loaded, the console must stay silent, and the
+//! screenshot must show something. A missing browser fails the test: a skipped check proves nothing.
 
 mod common;
 
@@ -16,7 +16,8 @@ fn chromium() -> PathBuf {
         .map_or_else(|| PathBuf::from("/usr/bin/chromium"), PathBuf::from);
     assert!(
         p.is_file(),
-        "{} not found: install it (`apt-get install -y chromium`; .ci/run does) or set SOE_CHROMIUM",
+        "{} not found: run the tests with `cargo xtask test` (it installs Debian's chromium) or \
+         `sudo apt-get install -y chromium`, or set SOE_CHROMIUM",
         p.display()
     );
     p
