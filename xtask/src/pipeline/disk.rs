@@ -18,8 +18,10 @@ const SCENARIO_FILE: u64 = 400 << 10;
 const EPOCH_CHECKPOINT: u64 = 8 << 20;
 /// One scenario's row in an evaluation record (default: 7.2 MB for 101 records).
 const RECORD_ROW: u64 = 1 << 10;
-/// One scenario's trace (ego, every 5th plan point, expert; default: about 70 KB).
+/// One scenario's CL-NR trace (ego, every 5th plan point, expert; default: about 70 KB).
 const TRACE: u64 = 100 << 10;
+/// One scenario's CL-R trace: the same and every observed agent's box per iteration.
+const TRACE_R: u64 = 256 << 10;
 /// One scenario's animation and its share of the report.
 const REPORT_SCENARIO: u64 = 300 << 10;
 
@@ -63,7 +65,7 @@ pub fn estimate(profile: &str, cfg: &PipelineConfig, planners: usize, root: &Pat
         + on_select * select * RECORD_ROW
         + 4 * 2 * test * RECORD_ROW
         + cfg.val_curve_seeds as u64 * epochs * 2 * count(Split::Val)? * RECORD_ROW
-        + 3 * largest_test * (TRACE + REPORT_SCENARIO);
+        + 3 * largest_test * (TRACE + TRACE_R + 2 * REPORT_SCENARIO);
     bytes += planners as u64 * per_planner + cfg.baselines.len() as u64 * 2 * test * RECORD_ROW;
     Ok(bytes)
 }
@@ -119,8 +121,9 @@ mod tests {
             estimate("paper", &p, 2, &root).unwrap(),
         );
         assert!(et < ed && ed < ep, "{et} {ed} {ep}");
-        // The default run measured 250 MB on disk (world 148, train 46, eval 7, traces 46).
-        assert!(ed > 250 << 20 && ed < 1 << 30, "{ed}");
+        // The default run measured 250 MB on disk (world 148, train 46, eval 7, traces 46)
+        // before CL-R traces and animations were kept too.
+        assert!(ed > 250 << 20 && ed < 3 << 29, "{ed}");
         std::fs::create_dir_all(root.join("data")).unwrap();
         std::fs::write(root.join("data/manifest.json"), "{}").unwrap();
         assert!(estimate("default", &d, 2, &root).unwrap() < ed);

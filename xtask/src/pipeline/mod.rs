@@ -11,12 +11,12 @@ mod disk;
 mod experiments;
 pub mod results;
 
+use crate::progress::Progress;
 use crate::train::{Learned, train_config, world};
 use anyhow::{Context, Result, bail};
 use cache::{Checkpoint, Item, Policy, Record, SplitData, Store};
 use clap::Args;
 use config::PipelineConfig;
-use indicatif::{ProgressBar, ProgressStyle};
 use soe_compose::{EpochScore, Schedule, ScoreMatrix, best_epoch};
 use soe_models::data::LogData;
 use soe_scenario::AgentMode;
@@ -86,6 +86,49 @@ pub struct Ctx {
     /// Evaluations run at once.
     pub jobs: usize,
     splits: BTreeMap<String, SplitData>,
+    /// Wall time of every stage so far, in order (timings.json `stages`, the final summary).
+    pub times: StageTimes,
+}
+
+/// Wall seconds per stage, in the order the stages ran; a stage run twice adds up.
+#[derive(Debug, Default, Clone)]
+pub struct StageTimes(pub Vec<(String, f64)>);
+
+impl StageTimes {
+    pub fn add(&mut self, name: &str, secs: f64) {
+        match self.0.iter_mut().find(|(n, _)| n == name) {
+            Some((_, s)) => *s += secs,
+            None => self.0.push((name.to_string(), secs)),
+        }
+    }
+
+    /// `{"01 world": 3.2, "02 train raster": 61.0, ...}`: numbered so that the order survives
+    /// a sorted map.
+    pub fn numbered(&self) -> BTreeMap<String, Option<f64>> {
+        self.0
+            .iter()
+            .enumerate()
+            .map(|(i, (n, s))| (format!("{:02} {n}", i + 1), Some((s * 10.0).round() / 10.0)))
+            .collect()
+    }
+
+    /// The summary printed at the end of a run: every stage, its wall time and share.
+    pub fn print(&self) {
+        let total: f64 = self.0.iter().map(|(_, s)| s).sum();
+        println!(
+            "
+Stage wall times ({} in all):",
+            crate::progress::hms(secs(total))
+        );
+        for (n, s) in &self.0 {
+            let share = if total > 0.0 { 100.0 * s / total } else { 0.0 };
+            println!("  {n:<36} {:>9} {share:>5.1} %", crate::progress::hms(secs(*s)));
+        }
+    }
+}
+
+fn secs(s: f64) -> std::time::Duration {
+    std::time::Duration::from_secs_f64(s.max(0.0))
 }
 
 /// A stage could not finish in this shard: other shards' items are missing.
@@ -99,16 +142,6 @@ impl std::fmt::Display for Incomplete {
 }
 
 impl std::error::Error for Incomplete {}
-
-fn bar(len: usize, prefix: String) -> ProgressBar {
-    let b = ProgressBar::new(len as u64);
-    b.set_style(
-        ProgressStyle::with_template("{prefix:>28} [{bar:30}] {pos}/{len} {elapsed} (eta {eta})")
-            .unwrap_or_else(|_| ProgressStyle::default_bar()),
-    );
-    b.set_prefix(prefix);
-    b
-}
 
 /// Fault injection for the crash-safety test: `SOE_CRASH_AT=<point>` aborts the process there
 /// (no destructors, no flushes), as a power cut or the OOM killer would.
@@ -134,6 +167,13 @@ impl Ctx {
 
     /// Records of every item, computing the missing ones (this shard's share).
     pub fn stage(&mut self, name: &str, items: &[Item]) -> Result<Vec<Record>> {
+        let t0 = std::time::Instant::now();
+        let out = self.stage_items(name, items);
+        self.times.add(name, t0.elapsed().as_secs_f64());
+        out
+    }
+
+    fn stage_items(&mut self, name: &str, items: &[Item]) -> Result<Vec<Record>> {
         let mut out: Vec<Option<Record>> = Vec::with_capacity(items.len());
         for it in items {
             out.push(self.store.get(it)?);
@@ -145,7 +185,7 @@ impl Ctx {
             for &k in &todo {
                 self.split(&items[k].split)?;
             }
-            let b = bar(todo.len(), name.to_string());
+            let b = Progress::new(name, Some(todo.len() as u64), "evaluations");
             // Items are independent and each is deterministic on its own, so they run
             // `jobs` at a time: one evaluation alone leaves the cores half idle (small tensor
             // ops, per-step simulation), two keep them busy.
@@ -163,7 +203,7 @@ impl Ctx {
                 rec
             })
             .with_context(|| format!("{name}: a worker panicked"))?;
-            b.finish_and_clear();
+            b.finish();
             for (k, rec) in results {
                 out[k] = Some(rec?);
             }
@@ -244,7 +284,7 @@ fn train_stage(ctx: &Ctx, planner: Learned) -> Result<Vec<TrainedRun>> {
         let tr = LogData::new(crate::sim::load_scenarios(&train_dir)?, sample);
         let va = LogData::new(crate::sim::load_scenarios(&val_dir)?, sample);
         let epochs: usize = todo.iter().map(|&k| plan[k].1.epochs).sum();
-        let b = bar(epochs, format!("train {}", kind.name()));
+        let b = Progress::new(&format!("train {}", kind.name()), Some(epochs as u64), "epochs");
         // Seeds train `jobs` at a time: one run keeps barely more than one core busy (small
         // tensor ops), and each run is bit-exact whatever else the pool is doing.
         let trained = in_parallel(ctx.jobs, &todo, |k| {
@@ -269,7 +309,7 @@ fn train_stage(ctx: &Ctx, planner: Learned) -> Result<Vec<TrainedRun>> {
             .with_context(|| format!("training {} seed {seed} in {}", kind.name(), run.display()))
         })
         .context("training: a worker panicked")?;
-        b.finish_and_clear();
+        b.finish();
         for (_, r) in trained {
             r?;
         }
@@ -390,7 +430,10 @@ pub fn run(a: &PipelineArgs) -> Result<()> {
     let shard = a.shard.as_deref().map(Shard::parse).transpose()?;
     let root = a.out.join(&a.profile);
     disk::check(&a.profile, &cfg, planners.len(), &root)?;
+    let mut times = StageTimes::default();
+    let gen_progress = Progress::new("world", None, "scenarios");
     let data = world(&a.profile, &root)?;
+    times.add("world", gen_progress.finish().as_secs_f64());
     let manifest: serde_json::Value = serde_json::from_str(
         &std::fs::read_to_string(data.join("manifest.json")).context("manifest.json")?,
     )
@@ -408,9 +451,11 @@ pub fn run(a: &PipelineArgs) -> Result<()> {
         shard,
         jobs: a.jobs.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get())),
         splits: BTreeMap::new(),
+        times,
     };
     match run_stages(&mut ctx, &planners, &manifest) {
         Ok(()) => {
+            ctx.times.print();
             println!(
                 "pipeline {} finished in {:.1} min",
                 a.profile,
@@ -433,14 +478,46 @@ pub fn run(a: &PipelineArgs) -> Result<()> {
 fn run_stages(ctx: &mut Ctx, planners: &[Learned], manifest: &serde_json::Value) -> Result<()> {
     let mut out = results::Results::new(ctx, manifest);
     for &p in planners {
+        let t0 = std::time::Instant::now();
         let runs = train_stage(ctx, p)?;
+        ctx.times.add(&format!("train {}", p.kind().name()), t0.elapsed().as_secs_f64());
         let r = experiments::planner_results(ctx, p, &runs)?;
         out.planners.insert(p.kind().name().to_string(), r);
     }
     out.baselines = experiments::baselines(ctx)?;
+    let t0 = std::time::Instant::now();
     results::write(ctx, &out)?;
+    write_matrices(ctx, &out)?;
     results::print_tables(ctx, &out);
+    ctx.times.add("results", t0.elapsed().as_secs_f64());
+    // Twice: the report copies timings.json (every stage but its own), then the report's time.
+    write_stage_times(ctx)?;
+    let t0 = std::time::Instant::now();
     // write_report prints where the page is and what it holds.
     crate::report::write_report(&ctx.root)?;
+    ctx.times.add("report", t0.elapsed().as_secs_f64());
+    write_stage_times(ctx)
+}
+
+/// Adds `stages` (wall seconds per stage, numbered in run order) to `runs/P/timings.json`.
+fn write_stage_times(ctx: &Ctx) -> Result<()> {
+    let p = ctx.root.join("timings.json");
+    let text = std::fs::read_to_string(&p).with_context(|| format!("{}", p.display()))?;
+    let mut t: BTreeMap<String, BTreeMap<String, Option<f64>>> =
+        serde_json::from_str(&text).with_context(|| format!("{}", p.display()))?;
+    t.insert("stages".into(), ctx.times.numbered());
+    soe_scenario::io::write_atomic(&p, serde_json::to_string_pretty(&t)?.as_bytes())
+        .with_context(|| format!("{}", p.display()))
+}
+
+/// `runs/P/<planner>-matrix.csv`: the m x m matrix of means on the selection split, in the
+/// layout `cargo xtask stats --matrix` reads.
+fn write_matrices(ctx: &Ctx, out: &results::Results) -> Result<()> {
+    for (name, p) in &out.planners {
+        let csv = ScoreMatrix::from_means(p.models.clone(), p.matrix.clone())?.to_csv();
+        let f = ctx.root.join(format!("{name}-matrix.csv"));
+        soe_scenario::io::write_atomic(&f, csv.as_bytes())
+            .with_context(|| format!("{}", f.display()))?;
+    }
     Ok(())
 }
