@@ -14,6 +14,9 @@ use std::path::{Path, PathBuf};
 /// The roles of the trace files, in panel order, and their labels.
 pub const ROLES: [(&str, &str); 3] = [("a", "A"), ("b", "B"), ("soe", "SOE")];
 
+/// The agent modes animated and the suffix of their trace files (`a.json`, `a-r.json`).
+pub const MODES: [(&str, &str); 2] = [("nr", ""), ("r", "-r")];
+
 /// What [`write_report`] wrote.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ReportSummary {
@@ -39,28 +42,32 @@ fn write(path: &Path, bytes: &[u8]) -> Result<(), ReportError> {
 struct Job {
     planner: String,
     split: String,
+    mode: &'static str,
     scenario: String,
     traces: [crate::Trace; 3],
     out: PathBuf,
     rel: String,
 }
 
-/// Reads `run_dir/traces/<planner>/{a,b,soe}.json` and lists the scenarios all three hold;
-/// a missing folder or file is a note, a malformed file an error.
+/// Reads `run_dir/traces/<planner>/{a,b,soe}<suffix>.json` (`mode`'s runs) and lists the
+/// scenarios all three hold; a missing folder or file is a note, a malformed file an error.
 fn animation_jobs(
     run_dir: &Path,
     out_dir: &Path,
     planner: &str,
     p: &results::PlannerResults,
+    (mode, suffix): (&'static str, &str),
     notes: &mut Vec<String>,
 ) -> Result<Vec<Job>, ReportError> {
     let dir = run_dir.join("traces").join(planner);
-    let files: Vec<PathBuf> = ROLES.iter().map(|(r, _)| dir.join(format!("{r}.json"))).collect();
+    let files: Vec<PathBuf> =
+        ROLES.iter().map(|(r, _)| dir.join(format!("{r}{suffix}.json"))).collect();
     let missing: Vec<String> =
         files.iter().filter(|f| !f.is_file()).map(|f| f.display().to_string()).collect();
     if !missing.is_empty() {
         notes.push(format!(
-            "No animations for {planner}: missing {} (the pipeline writes them at its traces stage); the per-scenario rows have no animation links.",
+            "No CL-{} animations for {planner}: missing {} (the pipeline writes them at its test stage); those per-scenario rows have no animation links.",
+            mode.to_uppercase(),
             missing.join(", ")
         ));
         return Ok(Vec::new());
@@ -91,7 +98,8 @@ fn animation_jobs(
         )));
     }
     let mut jobs = Vec::new();
-    let rel_dir = format!("anim/{planner}");
+    let rel_dir =
+        if mode == "nr" { format!("anim/{planner}") } else { format!("anim/{planner}/{mode}") };
     for t in &sets[2].traces {
         let find =
             |k: usize| sets[k].traces.iter().find(|x| x.scenario_id == t.scenario_id).cloned();
@@ -100,6 +108,7 @@ fn animation_jobs(
         jobs.push(Job {
             planner: planner.to_string(),
             split: split.clone(),
+            mode,
             scenario: t.scenario_id.clone(),
             traces: [a, b, t.clone()],
             out: out_dir.join(&rel_dir).join(&file),
@@ -230,7 +239,12 @@ pub fn write_report(run_dir: &Path, anim: &AnimOptions) -> Result<ReportSummary,
                 )?,
             )?;
         }
-        jobs.extend(animation_jobs(run_dir, &out, name, p, &mut notes)?);
+        for (kind, svg) in crate::experiments::figures(name, p)? {
+            put(kind, svg)?;
+        }
+        for m in MODES {
+            jobs.extend(animation_jobs(run_dir, &out, name, p, m, &mut notes)?);
+        }
     }
     let anim_dir = out.join("anim");
     if anim_dir.exists() {
@@ -247,7 +261,7 @@ pub fn write_report(run_dir: &Path, anim: &AnimOptions) -> Result<ReportSummary,
             .animations
             .entry(j.planner.clone())
             .or_default()
-            .insert((j.split.clone(), j.scenario.clone()), j.rel.clone());
+            .insert((j.split.clone(), j.mode.to_string(), j.scenario.clone()), j.rel.clone());
     }
     assets.notes = notes.clone();
     let html = page::render(&res, &scores, &timings, &assets);

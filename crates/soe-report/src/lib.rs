@@ -6,6 +6,7 @@ pub mod anim;
 pub mod birdseye;
 pub mod build;
 pub mod clip;
+pub mod experiments;
 mod glyphs;
 pub mod page;
 pub mod plots;

@@ -36,8 +36,8 @@ fn opt_pct(v: Option<f64>) -> String {
 pub struct Assets {
     /// planner -> figure kind ("matrix", "curves", "n_sweep", "families") -> file.
     pub figures: BTreeMap<String, BTreeMap<String, String>>,
-    /// planner -> (split, scenario) -> animation file.
-    pub animations: BTreeMap<String, BTreeMap<(String, String), String>>,
+    /// planner -> (split, mode, scenario) -> animation file.
+    pub animations: BTreeMap<String, BTreeMap<(String, String, String), String>>,
     /// Visible notes: what is absent and why (missing traces, skipped stages).
     pub notes: Vec<String>,
     /// Downloads: (label, file).
@@ -165,7 +165,8 @@ fn interval(ci: Option<crate::results::Interval>) -> String {
     })
 }
 
-fn figure(h: &mut String, assets: &Assets, planner: &str, kind: &str, caption: &str) {
+/// An `<img>` of the planner's figure `kind` with its caption, when it was drawn.
+pub(crate) fn figure(h: &mut String, assets: &Assets, planner: &str, kind: &str, caption: &str) {
     if let Some(f) = assets.figures.get(planner).and_then(|m| m.get(kind)) {
         let _ = writeln!(
             h,
@@ -289,6 +290,7 @@ fn planner_section(
         "families",
         "Mean score x100 of each of the m selected models per family, selection split.",
     );
+    crate::experiments::section(h, name, p, assets);
     seed_overlap(h, p);
     failure_sets(h, name, p);
     crate::scenarios::scenario_table(h, name, p, scores, assets);

@@ -69,6 +69,18 @@ pub fn diverging(d: f64, max_abs: f64) -> (u8, u8, u8) {
     (c.0, c.1, c.2)
 }
 
+/// Black or white, whichever contrasts more with `fill` (WCAG relative luminance): the text on
+/// a dark heatmap cell is white.
+pub fn text_on(fill: RGBColor) -> RGBColor {
+    let lin = |c: u8| {
+        let c = f64::from(c) / 255.0;
+        if c <= 0.04045 { c / 12.92 } else { ((c + 0.055) / 1.055).powf(2.4) }
+    };
+    let l = 0.2126 * lin(fill.0) + 0.7152 * lin(fill.1) + 0.0722 * lin(fill.2);
+    // Contrast with black (l + 0.05) / 0.05 against white 1.05 / (l + 0.05).
+    if (l + 0.05) / 0.05 >= 1.05 / (l + 0.05) { BLACK } else { WHITE }
+}
+
 /// A curve: legend label, colour and the value it takes of a record.
 type Series<'a, T, V> = (&'a str, RGBColor, fn(&T) -> V);
 
@@ -112,13 +124,10 @@ fn grid_svg(g: &Grid<'_>, what: &str) -> Result<String, ReportError> {
                 for j in 0..g.cols.len() {
                     let x = left + j as i32 * cell_w;
                     let rect = [(x, y), (x + cell_w - 2, y + cell_h - 2)];
-                    match (g.fill)(i, j) {
-                        Some(c) => root.draw(&Rectangle::new(rect, c.filled())).map_err(e)?,
-                        None => root
-                            .draw(&Rectangle::new(rect, RGBColor(220, 220, 220).filled()))
-                            .map_err(e)?,
-                    }
-                    root.draw_text(&(g.text)(i, j), &small, (x + 6, y + 9)).map_err(e)?;
+                    let fill = (g.fill)(i, j).unwrap_or(RGBColor(220, 220, 220));
+                    root.draw(&Rectangle::new(rect, fill.filled())).map_err(e)?;
+                    let font = ("sans-serif", 12).into_font().color(&text_on(fill));
+                    root.draw_text(&(g.text)(i, j), &font, (x + 6, y + 9)).map_err(e)?;
                 }
             }
             root.present().map_err(e)
@@ -311,9 +320,81 @@ pub fn n_sweep(
     Ok(out)
 }
 
+/// Horizontal bars, one per labelled value (x100), blue above zero and red below, each with
+/// its value printed; `note` goes under the title.
+pub fn bars(title: &str, note: &str, rows: &[(String, f64)]) -> Result<String, ReportError> {
+    let row_h = 22i32;
+    let left = 12 + 7 * rows.iter().map(|r| r.0.len()).max().unwrap_or(4).max(4) as i32;
+    let bar_w = 300i32;
+    let top = 52i32;
+    let (w, h) = ((left + bar_w + 90) as u32, (top + row_h * rows.len() as i32 + 12) as u32);
+    let lo = rows.iter().map(|r| r.1).fold(0.0f64, f64::min);
+    let hi = rows.iter().map(|r| r.1).fold(0.0f64, f64::max);
+    let span = (hi - lo).max(1e-9);
+    let x_of = |v: f64| left + ((v - lo) / span * f64::from(bar_w)).round() as i32;
+    let mut out = String::new();
+    {
+        let root = SVGBackend::with_string(&mut out, (w, h)).into_drawing_area();
+        let e = |x: DrawingAreaErrorKind<std::io::Error>| x.to_string();
+        let draw = || -> Result<(), String> {
+            root.fill(&WHITE).map_err(e)?;
+            let small = ("sans-serif", 12).into_font().color(&BLACK);
+            root.draw_text(title, &("sans-serif", 15).into_font().color(&BLACK), (8, 6))
+                .map_err(e)?;
+            root.draw_text(note, &small.color(&RGBColor(85, 85, 85)), (8, 28)).map_err(e)?;
+            let zero = x_of(0.0);
+            for (i, (label, v)) in rows.iter().enumerate() {
+                let y = top + i as i32 * row_h;
+                root.draw_text(label, &small, (8, y + 4)).map_err(e)?;
+                let x = x_of(*v);
+                let colour = if *v < 0.0 { NEG } else { POS };
+                let rect = [(zero.min(x), y), (zero.max(x).max(zero.min(x) + 1), y + row_h - 6)];
+                root.draw(&Rectangle::new(rect, colour.filled())).map_err(e)?;
+                let text = format!("{:+.1}", v * 100.0);
+                root.draw_text(&text, &small, (left + bar_w + 8, y + 4)).map_err(e)?;
+            }
+            root.draw(&PathElement::new(
+                vec![(zero, top - 4), (zero, top + row_h * rows.len() as i32)],
+                BLACK.stroke_width(1),
+            ))
+            .map_err(e)?;
+            root.present().map_err(e)
+        };
+        draw().map_err(err("bars"))?;
+    }
+    Ok(out)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn text_on_dark_cells_is_white() {
+        assert_eq!(text_on(POS), WHITE);
+        assert_eq!(text_on(NEG), WHITE);
+        assert_eq!(text_on(MID), BLACK);
+        assert_eq!(text_on(lerp(MID, POS, 0.2)), BLACK);
+        // The darkest cell of a heatmap gets white text in the SVG.
+        let names = vec!["m0".to_string(), "m1".to_string()];
+        let svg = matrix_heatmap("t", &names, &[vec![0.2, 0.5], vec![0.1, 0.4]]).unwrap();
+        let cell = svg.split("50.0 (+20.0)").next().unwrap();
+        let tag = &cell[cell.rfind("<text").unwrap()..];
+        assert!(tag.contains("#FFFFFF") || tag.contains("rgb(255,255,255)"), "{tag}");
+    }
+
+    #[test]
+    fn bars_print_every_value_with_its_sign() {
+        let rows = vec![("x,y,z".to_string(), 0.012), ("y,z,x".to_string(), -0.034)];
+        let svg = bars("triples", "theta x100", &rows).unwrap();
+        assert!(svg.contains("+1.2") && svg.contains("-3.4") && svg.contains("y,z,x"));
+        let (r, g, b) = (NEG.0, NEG.1, NEG.2);
+        assert!(
+            svg.contains(&format!("#{r:02X}{g:02X}{b:02X}"))
+                || svg.contains(&format!("rgb({r},{g},{b})")),
+            "{svg}"
+        );
+    }
 
     #[test]
     fn heatmap_prints_each_cell_and_colours_by_the_diagonal_mean() {

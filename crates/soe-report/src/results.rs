@@ -192,15 +192,56 @@ pub struct PlannerResults {
     /// The n sweep.
     #[serde(default)]
     pub n_sweep: Vec<SweepPoint>,
-    /// Round-robin triples (paper profile), not drawn yet.
+    /// Three experts under round robin, every ordered triple (`--with triples`).
     #[serde(default)]
-    pub triples: Option<serde_json::Value>,
-    /// Same-run ablation (paper profile), not drawn yet.
+    pub triples: Option<Vec<Triple>>,
+    /// The same-run ablation (`--with ablation`).
     #[serde(default)]
-    pub ablation: Option<serde_json::Value>,
-    /// Selection robustness (paper profile), not drawn yet.
+    pub ablation: Option<Ablation>,
+    /// Selection robustness (`--with robustness`).
     #[serde(default)]
-    pub robustness: Option<serde_json::Value>,
+    pub robustness: Option<Robustness>,
+}
+
+/// One round-robin triple.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+pub struct Triple {
+    /// The three experts in schedule order.
+    pub experts: Vec<String>,
+    /// Its score on the selection split.
+    pub score: f64,
+    /// Score minus the best of its three experts.
+    pub theta: f64,
+}
+
+/// The m x m matrix of the m best epochs of the first training run (one seed).
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+pub struct Ablation {
+    /// The checkpoints.
+    pub names: Vec<String>,
+    /// Mean scores, row a, column b.
+    pub matrix: Vec<Vec<f64>>,
+    /// lambda, theta, the best pair.
+    pub stats: Stats,
+}
+
+/// The pair chosen on train-val against the pair chosen on val itself, both scored on val.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+pub struct Robustness {
+    /// The pair chosen on train-val.
+    pub train_val_choice: (String, String),
+    /// Its score on train-val.
+    pub train_val_score: f64,
+    /// Its score on val.
+    pub test_score_train_val_selected: f64,
+    /// The pair chosen on val.
+    pub val_choice: (String, String),
+    /// Its score on val.
+    pub test_score_val_selected: f64,
+    /// The models selected on train-val.
+    pub train_val_names: Vec<String>,
+    /// Their matrix on train-val.
+    pub train_val_matrix: Vec<Vec<f64>>,
 }
 
 /// The pipeline configuration fields the page shows.
@@ -295,10 +336,22 @@ impl Results {
             ));
         }
         let r: Results = serde_json::from_str(&text).map_err(|e| parse_err(path, e))?;
+        let square = |field: String, names: &[String], matrix: &[Vec<f64>]| {
+            let m = names.len();
+            if matrix.len() != m || matrix.iter().any(|row| row.len() != m) {
+                return Err(parse_err(path, format!("{field} is not {m} x {m}")));
+            }
+            Ok(())
+        };
         for (name, p) in &r.planners {
             let m = p.models.len();
-            if p.matrix.len() != m || p.matrix.iter().any(|row| row.len() != m) {
-                return Err(parse_err(path, format!("planners.{name}.matrix is not {m} x {m}")));
+            square(format!("planners.{name}.matrix"), &p.models, &p.matrix)?;
+            if let Some(a) = &p.ablation {
+                square(format!("planners.{name}.ablation.matrix"), &a.names, &a.matrix)?;
+            }
+            if let Some(x) = &p.robustness {
+                let field = format!("planners.{name}.robustness.train_val_matrix");
+                square(field, &x.train_val_names, &x.train_val_matrix)?;
             }
             if p.pairs_best().is_none() && !p.stats.pairs.is_empty() {
                 return Err(parse_err(path, format!("planners.{name}.stats.best is out of range")));

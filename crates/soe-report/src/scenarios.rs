@@ -86,17 +86,14 @@ pub fn scenario_table(
     let rows = rows(name, p, scores);
     let anims = assets.animations.get(name);
     let anim_of = |r: &ScenarioRow| {
-        if r.mode != "nr" {
-            return None;
-        }
-        anims.and_then(|m| m.get(&(r.split.clone(), r.scenario.clone())))
+        anims.and_then(|m| m.get(&(r.split.clone(), r.mode.clone(), r.scenario.clone())))
     };
     let _ = writeln!(h, "<h3>Per scenario</h3>");
     let (ca, cb) =
         (crate::birdseye::expert_colour(Some(0)), crate::birdseye::expert_colour(Some(1)));
     let _ = writeln!(
         h,
-        "<p>Animations (CL-NR): expert a | expert b | SoE, the plan coloured by the expert that produced it: \
+        "<p>Animations (CL-NR and CL-R, where the reactive agents are IDM's): expert a | expert b | SoE, the plan coloured by the expert that produced it: \
          <span class=\"swatch\" style=\"background:rgb({},{},{})\"></span>a = <code>{}</code>, \
          <span class=\"swatch\" style=\"background:rgb({},{},{})\"></span>b = <code>{}</code>; ego blue, \
          agents grey (vehicles), red (pedestrians), brown (bicycles), the expert log's path grey.</p>",
@@ -123,10 +120,11 @@ pub fn scenario_table(
         for (r, _, f) in examples.iter().take(2) {
             let _ = write!(
                 h,
-                "<figure><img loading=\"lazy\" src=\"{}\" alt=\"{}\"><figcaption><code>{}</code>: a {}, b {}, SoE {}</figcaption></figure>",
+                "<figure><img loading=\"lazy\" src=\"{}\" alt=\"{}\"><figcaption><code>{}</code> (CL-{}): a {}, b {}, SoE {}</figcaption></figure>",
                 esc(f),
                 esc(&r.scenario),
                 esc(&r.scenario),
+                esc(&r.mode.to_uppercase()),
                 r.a.map_or("–".into(), pct),
                 r.b.map_or("–".into(), pct),
                 r.soe.map_or("–".into(), pct)

@@ -2,20 +2,23 @@
 //! test-split run of the report's policies in a few hundred kilobytes instead of full SimLogs.
 //!
 //! A [`Trace`] keeps the ego pose, every 5th point of the plan and the planning expert per
-//! iteration; [`Trace::to_log`] rebuilds a [`SimLog`] the bird's-eye renderer can draw, taking
-//! the agents and lights from the scenario's log (exact for CL-NR, where agents replay the log).
+//! iteration; [`Trace::to_log`] rebuilds a [`SimLog`] the bird's-eye renderer can draw. A CL-NR
+//! run takes its agents and lights from the scenario's log (exact: its agents replay the log);
+//! a CL-R run's agents are not in the log (IDM drives the vehicles), so its trace keeps every
+//! observed agent's box per iteration, and only the lights come from the log.
 
 use crate::ReportError;
 use serde::{Deserialize, Serialize};
 use soe_scenario::geometry::Pose;
 use soe_scenario::{
-    AgentMode, EgoState, FORMAT_VERSION, Scenario, SimFailure, SimLog, SimStep, Trajectory,
-    TrajectoryPoint,
+    AgentMode, AgentType, EgoState, FORMAT_VERSION, ObservedAgent, Scenario, SimFailure, SimLog,
+    SimStep, Trajectory, TrajectoryPoint,
 };
 use std::path::Path;
 
-/// Version of the trace files; bumped when their layout changes.
-pub const TRACE_VERSION: u32 = 1;
+/// Version of the trace files; bumped when their layout changes (2: the agents of CL-R runs).
+/// Version 1 files (CL-NR only) are still read.
+pub const TRACE_VERSION: u32 = 2;
 
 /// Keep every `PLAN_STRIDE`-th trajectory point: enough for a 200 px frame.
 pub const PLAN_STRIDE: usize = 5;
@@ -36,6 +39,24 @@ pub struct Trace {
     pub steps: Vec<TraceStep>,
     /// The failure as "iteration N: reason", when the run stopped early.
     pub failure: Option<String>,
+    /// CL-R only: every agent the ego observed, once (their boxes per step are in
+    /// [`TraceStep::agents`]).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub tracks: Vec<TraceTrack>,
+}
+
+/// An agent of a CL-R trace: what does not change from step to step.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TraceTrack {
+    /// The track id.
+    pub id: u32,
+    /// Its type.
+    pub agent_type: AgentType,
+    /// Box length, m.
+    pub length: f32,
+    /// Box width, m.
+    pub width: f32,
 }
 
 /// One simulated iteration of a [`Trace`].
@@ -50,6 +71,10 @@ pub struct TraceStep {
     pub plan: Vec<[f32; 2]>,
     /// Which expert planned this step (SoE).
     pub expert: Option<u8>,
+    /// CL-R only: the observed agents as (track id, [x, y, heading] of the box centre), to 1 cm
+    /// and 1 mrad.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub agents: Vec<(u32, [f32; 3])>,
 }
 
 /// A bundle of traces of one policy on one split: the file the pipeline writes.
@@ -82,10 +107,30 @@ fn parse_failure(text: &str, fallback: usize) -> SimFailure {
     }
 }
 
+/// `v` rounded to `1 / scale`, as f32 (short JSON).
+fn rounded(v: f64, scale: f64) -> f32 {
+    ((v * scale).round() / scale) as f32
+}
+
 impl Trace {
     /// Reduces a simulation log; `policy` names the policy (the log's planner name may be a
-    /// display name).
+    /// display name). A CL-R log keeps its agents.
     pub fn from_log(log: &SimLog, policy: &str) -> Trace {
+        let reactive = log.mode == AgentMode::Reactive;
+        let mut tracks: Vec<TraceTrack> = Vec::new();
+        if reactive {
+            let mut seen = std::collections::BTreeSet::new();
+            for a in log.steps.iter().flat_map(|s| &s.agents) {
+                if seen.insert(a.track_id) {
+                    tracks.push(TraceTrack {
+                        id: a.track_id,
+                        agent_type: a.agent_type,
+                        length: a.length as f32,
+                        width: a.width as f32,
+                    });
+                }
+            }
+        }
         let steps = log
             .steps
             .iter()
@@ -99,6 +144,24 @@ impl Trace {
                     .map(|p| [p.pose.x as f32, p.pose.y as f32])
                     .collect(),
                 expert: s.expert_index,
+                agents: if reactive {
+                    s.agents
+                        .iter()
+                        .map(|a| {
+                            let p = a.pose;
+                            (
+                                a.track_id,
+                                [
+                                    rounded(p.x, 100.0),
+                                    rounded(p.y, 100.0),
+                                    rounded(p.heading, 1000.0),
+                                ],
+                            )
+                        })
+                        .collect()
+                } else {
+                    Vec::new()
+                },
             })
             .collect();
         Trace {
@@ -108,14 +171,37 @@ impl Trace {
             mode: log.mode,
             steps,
             failure: log.failure.as_ref().map(failure_text),
+            tracks,
         }
+    }
+
+    /// The observed agents of a CL-R step, rebuilt from the trace (speeds zero).
+    fn reactive_agents(&self, s: &TraceStep) -> Result<Vec<ObservedAgent>, String> {
+        s.agents
+            .iter()
+            .map(|(id, p)| {
+                let t = self.tracks.iter().find(|t| t.id == *id).ok_or_else(|| {
+                    format!("iteration {}: agent {id} is not among the trace's tracks", s.iteration)
+                })?;
+                Ok(ObservedAgent {
+                    track_id: *id,
+                    agent_type: t.agent_type,
+                    pose: Pose { x: p[0] as f64, y: p[1] as f64, heading: p[2] as f64 },
+                    length: t.length as f64,
+                    width: t.width as f64,
+                    vx: 0.0,
+                    vy: 0.0,
+                })
+            })
+            .collect()
     }
 
     /// Rebuilds a SimLog a renderer can draw: non-reactive agents come from the scenario log
     /// (`scenario.observed_at(t0_index + iteration)`, as the simulator's log-replay agents),
-    /// plans from the trace. Speeds and accelerations are zero and plan time stamps are
-    /// placeholders (strictly increasing, 1 µs apart): a trace keeps only what is drawn.
-    /// Reactive traces are refused: their IDM agents are not in the log.
+    /// reactive ones from the trace; plans from the trace, lights from the log. Speeds and
+    /// accelerations are zero and plan time stamps are placeholders (strictly increasing, 1 µs
+    /// apart): a trace keeps only what is drawn. A reactive trace without agents (version 1)
+    /// is refused: its IDM agents are in no file.
     pub fn to_log(&self, scenario: &Scenario) -> Result<SimLog, ReportError> {
         let bad = |why: String| {
             ReportError::Invalid(format!(
@@ -123,15 +209,19 @@ impl Trace {
                 self.policy, self.scenario_id
             ))
         };
-        if self.version != TRACE_VERSION {
-            return Err(bad(format!("version {} (expected {TRACE_VERSION})", self.version)));
+        if !(1..=TRACE_VERSION).contains(&self.version) {
+            return Err(bad(format!("version {} (expected 1 to {TRACE_VERSION})", self.version)));
         }
         if scenario.id != self.scenario_id {
             return Err(bad(format!("given scenario {}", scenario.id)));
         }
-        if self.mode != AgentMode::NonReactive {
-            return Err(bad("reactive agents are not in the log; only CL-NR traces can be \
-                            rebuilt"
+        let reactive = self.mode == AgentMode::Reactive;
+        if reactive && self.tracks.is_empty() && self.steps.iter().any(|s| !s.agents.is_empty()) {
+            return Err(bad("its agents have no tracks".into()));
+        }
+        if reactive && self.version < 2 {
+            return Err(bad("reactive agents are not in the log nor in a version-1 trace; \
+                            only its CL-NR traces can be rebuilt"
                 .into()));
         }
         let mut steps = Vec::with_capacity(self.steps.len());
@@ -157,7 +247,11 @@ impl Trace {
             steps.push(SimStep {
                 iteration: s.iteration as usize,
                 ego: EgoState { timestamp_us, pose, ..EgoState::default() },
-                agents: scenario.observed_at(k),
+                agents: if reactive {
+                    self.reactive_agents(s).map_err(bad)?
+                } else {
+                    scenario.observed_at(k)
+                },
                 traffic_lights: scenario.lights_at(k),
                 trajectory: (!points.is_empty()).then_some(Trajectory { points }),
                 expert_index: s.expert,
@@ -186,10 +280,10 @@ impl TraceSet {
             path: path.display().to_string(),
             reason: e.to_string(),
         })?;
-        if set.version != TRACE_VERSION {
+        if !(1..=TRACE_VERSION).contains(&set.version) {
             return Err(ReportError::Parse {
                 path: path.display().to_string(),
-                reason: format!("trace version {} (expected {TRACE_VERSION})", set.version),
+                reason: format!("trace version {} (expected 1 to {TRACE_VERSION})", set.version),
             });
         }
         Ok(set)
@@ -282,6 +376,36 @@ mod tests {
     }
 
     #[test]
+    fn reactive_traces_keep_the_idm_agents() {
+        let s = builder::busy_road_scenario(4);
+        let log = simulate(&s, &mut IdmPlanner::default(), &SimConfig::nuplan(AgentMode::Reactive));
+        let trace = Trace::from_log(&log, "idm");
+        assert!(!trace.tracks.is_empty());
+        let back = trace.to_log(&s).unwrap();
+        let mut moved = 0;
+        for (k, (a, b)) in log.steps.iter().zip(&back.steps).enumerate() {
+            assert_eq!(a.agents.len(), b.agents.len());
+            for (x, y) in a.agents.iter().zip(&b.agents) {
+                assert_eq!((x.track_id, x.agent_type), (y.track_id, y.agent_type));
+                assert!(
+                    (x.pose.x - y.pose.x).abs() <= 0.006 && (x.pose.y - y.pose.y).abs() <= 0.006
+                );
+                assert!((x.length - y.length).abs() < 1e-4 && (x.width - y.width).abs() < 1e-4);
+            }
+            // The IDM agents are not where the log has them: the log could not draw them.
+            let logged = s.observed_at(s.log_index(k));
+            moved += a.agents.iter().filter(|x| !logged.iter().any(|l| l.pose == x.pose)).count();
+            assert_eq!(a.traffic_lights, b.traffic_lights);
+        }
+        assert!(moved > 0, "reactive agents should differ from the log somewhere");
+        // A CL-NR trace keeps no agents (the log has them).
+        let nr =
+            simulate(&s, &mut IdmPlanner::default(), &SimConfig::nuplan(AgentMode::NonReactive));
+        let t = Trace::from_log(&nr, "idm");
+        assert!(t.tracks.is_empty() && t.steps.iter().all(|x| x.agents.is_empty()));
+    }
+
+    #[test]
     fn failures_round_trip_and_bad_traces_are_refused() {
         let s = builder::straight_road_scenario();
         let mut log =
@@ -291,7 +415,11 @@ mod tests {
         assert_eq!(t.to_log(&s).unwrap().failure, log.failure);
         let mut r = t.clone();
         r.mode = AgentMode::Reactive;
+        r.version = 1;
         assert!(r.to_log(&s).unwrap_err().to_string().contains("reactive"));
+        r.version = TRACE_VERSION;
+        r.steps[3].agents = vec![(4242, [0.0, 0.0, 0.0])];
+        assert!(r.to_log(&s).unwrap_err().to_string().contains("no tracks"));
         let mut far = t.clone();
         far.steps[0].iteration = 100_000;
         assert!(far.to_log(&s).unwrap_err().to_string().contains("beyond"));

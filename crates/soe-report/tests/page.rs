@@ -56,8 +56,8 @@ fn the_page_shows_the_runs_numbers_figures_and_animations() {
         neither.scenarios.to_string()
     );
 
-    // Figures: the four SVGs exist and the page embeds them; the matrix prints its cells.
-    for kind in ["matrix", "curves", "n_sweep", "families"] {
+    // Figures: the SVGs exist and the page embeds them; the matrix prints its cells.
+    for kind in ["matrix", "curves", "n_sweep", "families", "triples", "ablation", "robustness"] {
         let f = format!("fig/{}-{kind}.svg", common::PLANNER);
         assert!(html.contains(&format!("src=\"{f}\"")), "{kind} not on the page");
         let svg = std::fs::read_to_string(dir.join("report").join(&f)).unwrap();
@@ -65,18 +65,34 @@ fn the_page_shows_the_runs_numbers_figures_and_animations() {
     }
     let svg = std::fs::read_to_string(dir.join("report/fig/raster-matrix.svg")).unwrap();
     assert!(svg.contains(&format!("{:.1} (single)", p.matrix[0][0] * 100.0)));
+    // The --with experiments: their numbers are results.json's.
+    let t = p.triples.as_ref().unwrap();
+    let best = t.iter().map(|x| x.score).fold(f64::MIN, f64::max);
+    assert_eq!(cell(&html, "triples/raster/best"), pct(best));
+    let svg = std::fs::read_to_string(dir.join("report/fig/raster-triples.svg")).unwrap();
+    assert!(svg.contains(&format!("{:+.1}", t[0].theta * 100.0)));
+    assert_eq!(
+        cell(&html, "ablation/raster/lambda"),
+        pct(p.ablation.as_ref().unwrap().stats.lambda)
+    );
+    let rb = p.robustness.as_ref().unwrap();
+    assert_eq!(cell(&html, "robust/raster/train-val"), pct(rb.test_score_train_val_selected));
+    assert_eq!(cell(&html, "robust/raster/val"), pct(rb.test_score_val_selected));
+    assert!(!html.contains("Not in this run"), "all three experiments are in this run");
     // The CL-R curve is absent in this run, and the page says so.
     assert!(html.contains("The CL-R curve is absent"));
 
-    // Per-scenario table: a row per scenario and mode, an animation per test scenario in CL-NR.
+    // Per-scenario table: a row per scenario and mode, an animation per test scenario and mode.
     let rows = html.matches("<tr data-family=").count();
     assert_eq!(rows, scen.len() * 2);
-    assert_eq!(summary.animations, scen.len());
+    assert_eq!(summary.animations, scen.len() * 2);
     for s in &scen {
-        let gif = format!("anim/{}/{}.gif", common::PLANNER, s.id);
-        assert!(html.contains(&format!("<a href=\"{gif}\">gif</a>")), "{gif}");
-        let bytes = std::fs::read(dir.join("report").join(&gif)).unwrap();
-        assert_eq!(&bytes[..6], b"GIF89a");
+        for sub in ["", "r/"] {
+            let gif = format!("anim/{}/{sub}{}.gif", common::PLANNER, s.id);
+            assert!(html.contains(&format!("<a href=\"{gif}\">gif</a>")), "{gif}");
+            let bytes = std::fs::read(dir.join("report").join(&gif)).unwrap();
+            assert_eq!(&bytes[..6], b"GIF89a");
+        }
     }
     // The SoE row's score of one scenario is the CSV's.
     let csv = std::fs::read_to_string(dir.join("scores.csv")).unwrap();
@@ -103,7 +119,8 @@ fn without_traces_the_rows_have_no_links_and_a_note_says_why() {
     let html = std::fs::read_to_string(&summary.index).unwrap();
     assert_eq!(summary.animations, 0);
     assert!(!html.contains(">gif</a>"));
-    assert!(html.contains("No animations for raster: missing"));
+    assert!(html.contains("No CL-NR animations for raster: missing"));
+    assert!(html.contains("No CL-R animations for raster: missing"));
     assert!(summary.notes.iter().any(|n| n.contains("traces")));
     std::fs::remove_dir_all(&dir).unwrap();
 }

@@ -135,8 +135,8 @@ pub fn planner_results(ctx: &mut Ctx, p: Learned, runs: &[TrainedRun]) -> Result
     if single != best.a && single != best.b {
         rows.push(("single best".into(), Policy::Single(models[single].clone())));
     }
-    // The report animates the chosen pair and its SoE on one held-out split in CL-NR (the
-    // agents of a CL-NR run are the log's, so a trace of the ego and its plans is enough).
+    // The report animates the chosen pair and its SoE on one held-out split in CL-NR and CL-R
+    // (a CL-R trace keeps its IDM agents; a CL-NR run's are the log's).
     let trace_split = cfg.test_splits.iter().find(|s| *s == "test").or(cfg.test_splits.first());
     let roles = ["soe", "a", "b"];
     let mut items = Vec::new();
@@ -145,8 +145,9 @@ pub fn planner_results(ctx: &mut Ctx, p: Learned, runs: &[TrainedRun]) -> Result
         for s in &cfg.test_splits {
             for m in MODES {
                 let item = Item::new(pol.clone(), s, m);
-                if k < roles.len() && Some(s) == trace_split && m == AgentMode::NonReactive {
-                    traced.push((roles[k], items.len()));
+                if k < roles.len() && Some(s) == trace_split {
+                    let suffix = if m == AgentMode::Reactive { "-r" } else { "" };
+                    traced.push((format!("{}{suffix}", roles[k]), items.len()));
                     items.push(item.with_traces());
                 } else {
                     items.push(item);

@@ -1,7 +1,9 @@
 //! A small pipeline run built in code for the report's tests (and the dev_traces example):
 //! builder scenarios simulated with IDM (expert a), log replay (expert b) and SoE of the two,
 //! scored with soe-metrics; results.json's aggregates are means of those scores, its other
-//! numbers derived from them, so that the tests compare the page with computed values.
+//! numbers derived from them, so that the tests compare the page with computed values. The
+//! run has traces of both modes and the three `--with` experiments (triples, ablation,
+//! robustness), their numbers derived from the same scores.
 #![allow(clippy::unwrap_used, dead_code)]
 
 use serde_json::{Value, json};
@@ -100,12 +102,12 @@ pub fn write_run(dir: &Path, traces: bool) -> Vec<Scenario> {
                     log.failure.is_some()
                 );
                 means.entry((role, format!("test-{}", mode.short()))).or_default().push(sc.score);
-                if mode == AgentMode::NonReactive {
-                    set.traces.push(Trace::from_log(&log, policy(role)));
-                }
+                set.traces.push(Trace::from_log(&log, policy(role)));
             }
-            if traces && mode == AgentMode::NonReactive {
-                set.write(&dir.join("traces").join(PLANNER).join(format!("{role}.json"))).unwrap();
+            if traces {
+                let suffix = if mode == AgentMode::Reactive { "-r" } else { "" };
+                let f = format!("{role}{suffix}.json");
+                set.write(&dir.join("traces").join(PLANNER).join(f)).unwrap();
             }
         }
     }
@@ -125,6 +127,19 @@ pub fn write_run(dir: &Path, traces: bool) -> Vec<Scenario> {
     let ci = |v: f64| json!({"lo": v - 0.0123, "hi": v + 0.0456, "level": 0.95});
     let theta01 = fs - fa.max(fb);
     let theta10 = (fs + fb) / 2.0 - fa.max(fb);
+    let stats = json!({"lambda": lambda, "lambda_ci": ci(lambda),
+                      "pairs": [{"a": 0, "b": 1, "score": fs, "theta": theta01, "theta_ci": ci(theta01)},
+                                {"a": 1, "b": 0, "score": (fs + fb) / 2.0, "theta": theta10, "theta_ci": ci(theta10)}],
+                      "best": 0, "better_expert": if fa >= fb { 0 } else { 1 },
+                      "best_vs_better_expert": {"n": scen.len(), "mean_diff": theta01, "ci": ci(theta01), "p_value": 0.5, "wins": 1, "losses": 1, "ties": 2}});
+    let triples = json!([
+        {"experts": [A, B, SOE], "score": fs, "theta": theta01},
+        {"experts": [B, A, SOE], "score": (fs + fb) / 2.0, "theta": theta10}]);
+    let ablation =
+        json!({"names": ["raster-s0e1", "raster-s0e2"], "matrix": matrix, "stats": stats});
+    let robustness = json!({"train_val_choice": [A, B], "train_val_score": fs,
+        "test_score_train_val_selected": fs * 0.98, "val_choice": [B, A],
+        "test_score_val_selected": (fs + fb) / 2.0, "train_val_names": [A, B], "train_val_matrix": matrix});
     let families: Value = scen
         .iter()
         .map(|s| (s.scenario_type.name().to_string(), json!(fa * 0.5)))
@@ -144,11 +159,7 @@ pub fn write_run(dir: &Path, traces: bool) -> Vec<Scenario> {
                     {"epoch": 1, "train_loss": 1.0, "val_loss": 1.0, "val_ade": 1.0, "val_ols": fb * 0.9, "cl_select": fb, "cl_other": null}]}],
             "models": [A, B], "select_split": "test", "select_mode": "nr",
             "matrix": matrix,
-            "stats": {"lambda": lambda, "lambda_ci": ci(lambda),
-                      "pairs": [{"a": 0, "b": 1, "score": fs, "theta": theta01, "theta_ci": ci(theta01)},
-                                {"a": 1, "b": 0, "score": (fs + fb) / 2.0, "theta": theta10, "theta_ci": ci(theta10)}],
-                      "best": 0, "better_expert": if fa >= fb { 0 } else { 1 },
-                      "best_vs_better_expert": {"n": scen.len(), "mean_diff": theta01, "ci": ci(theta01), "p_value": 0.5, "wins": 1, "losses": 1, "ties": 2}},
+            "stats": stats,
             "chosen": SOE, "single_best": if fa >= fb { A } else { B },
             "table": [row("soe", "soe"), row("expert a", "a"), row("expert b", "b")],
             "per_family": {A: families.clone(), B: families},
@@ -157,7 +168,7 @@ pub fn write_run(dir: &Path, traces: bool) -> Vec<Scenario> {
                 {"set": "both", "scenarios": 1, "soe_fails": 1, "mean_a": 0.0, "mean_b": 0.0, "mean_soe": 0.0, "ids": []},
                 {"set": "neither", "scenarios": scen.len() - 1, "soe_fails": 0, "mean_a": fa, "mean_b": fb, "mean_soe": fs, "ids": []}]}}],
             "n_sweep": [{"n": 2, "score": fs, "theta": theta01, "lambda": null}, {"n": 3, "score": fs * 0.99, "theta": theta01 - 0.01, "lambda": null}],
-            "triples": null, "ablation": null, "robustness": null
+            "triples": triples, "ablation": ablation, "robustness": robustness
         }},
         "baselines": [{"kind": "rule-based", "planner": "log", "scores": {"test-nr": fb, "test-r": mean("b", "test-r")}}]
     });
