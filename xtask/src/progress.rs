@@ -180,8 +180,8 @@ impl Progress {
                     let _ = t.join();
                     if closing_line {
                         let done = log.done.load(Ordering::Relaxed);
-                        let count = log.total.map_or(String::new(), |t| format!("{done}/{t} "));
-                        log.line(&format!("done: {count}in {}", hms(log.start.elapsed())));
+                        let count = log.total.map_or(String::new(), |t| format!(": {done}/{t}"));
+                        log.line(&format!("done{count} in {}", hms(log.start.elapsed())));
                     }
                 }
             }

@@ -485,17 +485,17 @@ fn run_stages(ctx: &mut Ctx, planners: &[Learned], manifest: &serde_json::Value)
         out.planners.insert(p.kind().name().to_string(), r);
     }
     out.baselines = experiments::baselines(ctx)?;
-    let t0 = std::time::Instant::now();
+    let progress = Progress::new("results", None, "files");
     results::write(ctx, &out)?;
     write_matrices(ctx, &out)?;
+    ctx.times.add("results", progress.finish().as_secs_f64());
     results::print_tables(ctx, &out);
-    ctx.times.add("results", t0.elapsed().as_secs_f64());
     // Twice: the report copies timings.json (every stage but its own), then the report's time.
     write_stage_times(ctx)?;
-    let t0 = std::time::Instant::now();
+    let progress = Progress::new("report", None, "files");
     // write_report prints where the page is and what it holds.
     crate::report::write_report(&ctx.root)?;
-    ctx.times.add("report", t0.elapsed().as_secs_f64());
+    ctx.times.add("report", progress.finish().as_secs_f64());
     write_stage_times(ctx)
 }
 
