@@ -83,7 +83,7 @@ impl TrainProfile {
                     ),
                 ));
             }
-            if c.raster.size_px == 0 || !(c.raster.m_per_px > 0.0) {
+            if c.raster.size_px == 0 || c.raster.m_per_px.is_nan() || c.raster.m_per_px <= 0.0 {
                 return Err(bad(
                     &format!("{name}.raster"),
                     "size_px and m_per_px must be positive".into(),

@@ -246,6 +246,9 @@ fn planner_section(
             t.p_value
         );
     }
+    if let Some(t) = &p.transfer {
+        transfer(h, name, p, t);
+    }
     h.push_str("<h3>Open loop against closed loop, per epoch</h3>\n");
     figure(
         h,
@@ -295,6 +298,40 @@ fn planner_section(
     failure_sets(h, name, p);
     crate::scenarios::scenario_table(h, name, p, scores, assets);
     h.push_str("</section>\n");
+}
+
+/// Does the choice made on the selection split hold on held-out scenarios?
+fn transfer(h: &mut String, name: &str, p: &PlannerResults, t: &crate::results::Transfer) {
+    let rho = t.spearman.map_or("undefined".to_string(), |r| format!("{r:+.2}"));
+    let _ = writeln!(
+        h,
+        "<h3>Selection transfer to {split}</h3>\n<p class=\"stat\">Spearman rank correlation of theta on {sel} against theta on {split} over the {n} ordered pairs: <span data-cell=\"transfer/{name}\">{rho}</span>. The chosen pair: theta {a:+.1} on {sel}, {b:+.1} on {split}.</p>",
+        split = esc(&t.split),
+        sel = esc(&p.select_split),
+        n = t.pairs.len(),
+        name = esc(name),
+        a = 100.0 * t.chosen_theta_select,
+        b = 100.0 * t.chosen_theta_heldout,
+    );
+    h.push_str("<table class=\"pairs\"><thead><tr><th>a</th><th>b</th>");
+    let _ = writeln!(
+        h,
+        "<th>theta on {}</th><th>theta on {}</th></tr></thead><tbody>",
+        esc(&p.select_split),
+        esc(&t.split)
+    );
+    for ((a, b), (x, y)) in t.pairs.iter().zip(t.theta_select.iter().zip(&t.theta_heldout)) {
+        let model = |i: &usize| p.models.get(*i).map_or("?", |s| s.as_str());
+        let _ = writeln!(
+            h,
+            "<tr><td><code>{}</code></td><td><code>{}</code></td><td class=\"num\">{:+.1}</td><td class=\"num\">{:+.1}</td></tr>",
+            esc(model(a)),
+            esc(model(b)),
+            100.0 * x,
+            100.0 * y
+        );
+    }
+    h.push_str("</tbody></table>\n");
 }
 
 fn seed_overlap(h: &mut String, p: &PlannerResults) {

@@ -201,6 +201,28 @@ pub struct PlannerResults {
     /// Selection robustness (`--with robustness`).
     #[serde(default)]
     pub robustness: Option<Robustness>,
+    /// The selected models' matrix on a held-out split against the selection split.
+    #[serde(default)]
+    pub transfer: Option<Transfer>,
+}
+
+/// Selection transfer: theta of every ordered pair on the selection split and a held-out one.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+pub struct Transfer {
+    /// The held-out split.
+    pub split: String,
+    /// Ordered pairs (a, b), indices into the models.
+    pub pairs: Vec<(usize, usize)>,
+    /// theta per pair on the selection split.
+    pub theta_select: Vec<f64>,
+    /// theta per pair on the held-out split.
+    pub theta_heldout: Vec<f64>,
+    /// Spearman's rank correlation of the two (null when undefined).
+    pub spearman: Option<f64>,
+    /// The chosen pair's theta on the selection split.
+    pub chosen_theta_select: f64,
+    /// Its theta on the held-out split.
+    pub chosen_theta_heldout: f64,
 }
 
 /// One round-robin triple.
