@@ -12,26 +12,31 @@ fn corpus(case: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../tests/malformed/config").join(case)
 }
 
-/// Runs the pipeline on `case`; returns stderr after checking that it failed fast, wrote
-/// nothing and named the file.
-fn refused(case: &str) -> String {
-    let cfg = corpus(case);
-    let out_dir = std::env::temp_dir().join(format!("soe-config-{}-{case}", std::process::id()));
+/// Runs `xtask ARGS FILE --out DIR` on a corpus file; returns stderr after checking that it
+/// failed fast, left `DIR/tiny/<written>` absent and named the file.
+fn refused_by(args: &[&str], file: &Path, tag: &str, written: &str) -> String {
+    let out_dir = std::env::temp_dir().join(format!("soe-{tag}-{}", std::process::id()));
     let t0 = std::time::Instant::now();
     let out = Command::new(env!("CARGO_BIN_EXE_xtask"))
-        .args(["pipeline", "--profile", "tiny", "--config"])
-        .arg(&cfg)
+        .args(args)
+        .arg(file)
         .arg("--out")
         .arg(&out_dir)
         .output()
         .unwrap();
     let stderr = String::from_utf8_lossy(&out.stderr).into_owned();
-    assert!(!out.status.success(), "{case} was accepted: {stderr}");
-    assert!(t0.elapsed().as_secs() < 30, "{case}: refused only after {:?}", t0.elapsed());
-    assert!(!out_dir.join("tiny").join("results.json").exists(), "{case}: results written");
-    let cfg_text = cfg.display().to_string();
-    assert!(stderr.contains(&cfg_text), "{case}: stderr does not name {cfg_text}: {stderr}");
+    assert!(!out.status.success(), "{tag} was accepted: {stderr}");
+    assert!(t0.elapsed().as_secs() < 30, "{tag}: refused only after {:?}", t0.elapsed());
+    assert!(!out_dir.join("tiny").join(written).exists(), "{tag}: {written} written");
+    let cfg_text = file.display().to_string();
+    assert!(stderr.contains(&cfg_text), "{tag}: stderr does not name {cfg_text}: {stderr}");
     stderr
+}
+
+/// Runs the pipeline on `case`.
+fn refused(case: &str) -> String {
+    let args = ["pipeline", "--profile", "tiny", "--config"];
+    refused_by(&args, &corpus(case), &format!("config-{case}"), "results.json")
 }
 
 /// 1-based line of the first line holding `needle` in the case file.
@@ -80,24 +85,11 @@ fn values_serde_cannot_check_are_named() {
 }
 
 /// `cargo xtask train --train-config F` on a case of `tests/malformed/train/`: refused before
-/// any training, naming the file.
+/// any training.
 fn train_refused(case: &str) -> String {
     let cfg = Path::new(env!("CARGO_MANIFEST_DIR")).join("../tests/malformed/train").join(case);
-    let out_dir =
-        std::env::temp_dir().join(format!("soe-train-config-{}-{case}", std::process::id()));
-    let out = Command::new(env!("CARGO_BIN_EXE_xtask"))
-        .args(["train", "--planner", "raster", "--profile", "tiny", "--train-config"])
-        .arg(&cfg)
-        .arg("--out")
-        .arg(&out_dir)
-        .output()
-        .unwrap();
-    let stderr = String::from_utf8_lossy(&out.stderr).into_owned();
-    assert!(!out.status.success(), "{case} was accepted: {stderr}");
-    assert!(!out_dir.join("tiny").join("train").exists(), "{case}: a run was started");
-    let cfg_text = cfg.display().to_string();
-    assert!(stderr.contains(&cfg_text), "{case}: stderr does not name {cfg_text}: {stderr}");
-    stderr
+    let args = ["train", "--planner", "raster", "--profile", "tiny", "--train-config"];
+    refused_by(&args, &cfg, &format!("train-config-{case}"), "train")
 }
 
 #[test]

@@ -130,6 +130,8 @@ fn every_readme_command_runs() {
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();
     std::os::unix::fs::symlink(repo().join("crates"), dir.join("crates")).unwrap();
+    // `--train-config data/train/tiny.ron` reads the repository's profile files.
+    std::os::unix::fs::symlink(repo().join("data"), dir.join("data")).unwrap();
     let meta = Command::new(env!("CARGO"))
         .current_dir(repo())
         .args(["metadata", "--no-deps", "--format-version", "1"])
