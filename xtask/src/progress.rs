@@ -130,6 +130,11 @@ impl Progress {
         let ticker = std::thread::spawn(move || {
             let Ok(mut stopped) = l.stopped.lock() else { return };
             loop {
+                // A stop before this thread first took the lock sent its wake-up to nobody:
+                // look before waiting, or the join waits a whole period.
+                if *stopped {
+                    return;
+                }
                 let Ok((s, timeout)) = l.wake.wait_timeout(stopped, period) else { return };
                 stopped = s;
                 if *stopped {
