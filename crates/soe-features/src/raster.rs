@@ -164,8 +164,7 @@ pub fn build_raster(
     let mut data = vec![0.0f32; channels * plane];
     let to_local = |pts: &[Point]| pts.iter().map(|p| frame.point(*p)).collect::<Vec<_>>();
     let map = scene.map;
-    let scale = cfg.m_per_px;
-    let canvas = RasterGeometry { plane: size * size, size, scale, ahead_m: cfg.ahead_m };
+    let canvas = RasterGeometry { plane, size, scale: cfg.m_per_px, ahead_m: cfg.ahead_m };
     // Everything drawn lies within the image's circumcircle around its centre.
     let radius = cfg.m_per_px * size as f64 * std::f64::consts::FRAC_1_SQRT_2 + 1.0;
     let here = ego.pose.transform_point(Point::new(cfg.ahead_m, 0.0));
