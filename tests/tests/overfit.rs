@@ -14,20 +14,21 @@ use soe_planners::LogReplayPlanner;
 use soe_scenario::{AgentMode, MapIndex, Scenario, builder};
 use soe_sim::{Episode, Planner, SimConfig, simulate_batch};
 
-/// Small models, every log index, the state perturbation with a smoothed recovery target: the
+/// Small models, every log index, the state perturbation with the Hermite recovery target: the
 /// point is to fit one log, and to know how to get back onto it from the small offsets the
 /// tracker's lag creates (without perturbation the fit never sees an offset and keeps the
-/// first one it gets: 2 m off this lane after 3 s, CL-NR 0, at an open-loop ADE of 0.3 m).
+/// first one it gets; with PlanTF's re-centred target, whose headings stay parallel to the
+/// lane, the LQR never steers back: docs/models.md, Why the experts fail).
 fn overfit_config(planner: PlannerKind) -> TrainConfig {
     let raster = RasterConfig { size_px: 48, m_per_px: 1.0, history_frames: 0, ahead_m: 12.0 };
     let mut c = TrainConfig {
         planner,
         seed: 3,
-        epochs: 40,
+        epochs: 80,
         batch_size: 16,
         sample: SampleConfig {
             stride: 1,
-            recovery_steps: 20,
+            recovery_steps: 15,
             perturb_bounds: [0.5, 0.5, 0.1, 0.5, 0.25],
             ..SampleConfig::default()
         },
@@ -95,11 +96,10 @@ fn closed_loop(s: &Scenario, map: &MapIndex, planner: &mut dyn Planner) -> f64 {
 }
 
 #[test]
-#[ignore = "fails on main: both planners fit the log (ADE 0.2-0.3 m) and leave the 3.5 m lane \
-            (CL-NR 0; docs/models.md, Why the experts fail); run with --ignored"]
-fn each_learned_planner_overfits_a_curved_road_and_drives_it_like_log_replay() {
-    // A left curve of radius 80 m at 12 m/s (1.8 m/s^2 lateral) behind a lead 30 m ahead.
-    let s = builder::curved_road_scenario(80.0, 12.0, 30.0);
+fn each_learned_planner_overfits_a_bend_and_drives_it_like_log_replay() {
+    // 30 m of straight, then a left bend of radius 80 m at 12 m/s (1.8 m/s^2 lateral), behind a
+    // lead 30 m ahead, in a 3.5 m lane: 0.6 m of margin on either side of the ego.
+    let s = builder::bend_scenario(30.0, 80.0, 12.0, 30.0);
     let map = MapIndex::new(&s.map);
     let reference = closed_loop(&s, &map, &mut LogReplayPlanner);
     let mut failures = Vec::new();

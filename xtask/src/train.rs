@@ -47,7 +47,10 @@ pub fn train_profile(profile: &str, file: Option<&Path>) -> Result<TrainProfile>
 pub fn run_dir(root: &Path, cfg: &soe_models::TrainConfig) -> Result<PathBuf> {
     let mut keyed = cfg.clone();
     keyed.seed = 0;
-    let key = crate::pipeline::cache::key_of(serde_json::to_string(&keyed)?.as_bytes());
+    // The feature version too: a model trained on other features is another model.
+    let text =
+        format!("{}\nfeatures v{}", serde_json::to_string(&keyed)?, soe_features::FEATURE_VERSION);
+    let key = crate::pipeline::cache::key_of(text.as_bytes());
     Ok(root
         .join("train")
         .join(format!("{}-{}", cfg.planner.name(), &key[..12]))

@@ -19,6 +19,12 @@ pub use sample::{SampleConfig, TrainingSample, samples_from_scenario};
 pub use scene::SceneView;
 pub use vector::{VectorConfig, VectorFeatures, build_vector};
 
+/// Version of what the builders compute for a given configuration: raised whenever the
+/// features or targets of an unchanged config change (2: anti-aliased raster, Hermite
+/// recovery target with tangent headings), so that training folders keyed by a config are
+/// not reused for models that saw other inputs.
+pub const FEATURE_VERSION: u32 = 2;
+
 /// Errors of feature building.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum FeatureError {

@@ -84,8 +84,13 @@ impl Canvas<'_> {
         }
     }
 
-    /// Even-odd scanline fill of a polygon given in ego-frame metres (pixel centres inside).
+    /// Even-odd scanline fill of a polygon given in ego-frame metres, anti-aliased: each pixel
+    /// takes `v` times the fraction of it the polygon covers (four sub-rows, exact spans
+    /// across), so an offset of a fraction of a pixel still changes the image. A binary fill
+    /// at 1.25 m/px shows no lateral offset below about half a metre, and the model then
+    /// cannot see how far it is from the lane centre.
     fn fill(&mut self, poly: &[Point], v: f32) {
+        const SUB: usize = 4;
         let n = poly.len();
         if n < 3 {
             return;
@@ -99,51 +104,71 @@ impl Canvas<'_> {
         }
         let r0 = ymin.max(0.0).floor() as usize;
         let r1 = (ymax.ceil() as usize).min(self.size);
-        let mut crossings: Vec<Vec<f64>> = vec![Vec::new(); r1.saturating_sub(r0)];
-        for i in 0..n {
-            let (a, b) = (pts[i], pts[(i + 1) % n]);
-            if a.1 == b.1 {
-                continue;
+        let mut cover = vec![0.0f64; self.size];
+        let mut xs: Vec<f64> = Vec::new();
+        for row in r0..r1 {
+            cover.iter_mut().for_each(|c| *c = 0.0);
+            for sub in 0..SUB {
+                let y = row as f64 + (sub as f64 + 0.5) / SUB as f64;
+                xs.clear();
+                for i in 0..n {
+                    let (a, b) = (pts[i], pts[(i + 1) % n]);
+                    let (lo, hi) = if a.1 < b.1 { (a, b) } else { (b, a) };
+                    if lo.1 <= y && y < hi.1 {
+                        xs.push(lo.0 + (y - lo.1) * (hi.0 - lo.0) / (hi.1 - lo.1));
+                    }
+                }
+                xs.sort_by(f64::total_cmp);
+                for pair in xs.chunks_exact(2) {
+                    let (xa, xb) = (pair[0].max(0.0), pair[1].min(self.size as f64));
+                    if xb <= xa {
+                        continue;
+                    }
+                    let (c0, c1) = (xa.floor() as usize, (xb.ceil() as usize).min(self.size));
+                    for (col, c) in cover.iter_mut().enumerate().take(c1).skip(c0) {
+                        let overlap = (xb.min(col as f64 + 1.0) - xa.max(col as f64)).max(0.0);
+                        *c += overlap / SUB as f64;
+                    }
+                }
             }
-            let (lo, hi) = if a.1 < b.1 { (a, b) } else { (b, a) };
-            // Rows whose centre y (row + 0.5) lies in [lo.y, hi.y).
-            let start = ((lo.1 - 0.5).ceil().max(r0 as f64)) as usize;
-            let end = ((hi.1 - 0.5).ceil().min(r1 as f64)).max(0.0) as usize;
-            for row in start..end {
-                let y = row as f64 + 0.5;
-                let x = lo.0 + (y - lo.1) * (hi.0 - lo.0) / (hi.1 - lo.1);
-                crossings[row - r0].push(x);
-            }
-        }
-        for (k, xs) in crossings.iter_mut().enumerate() {
-            xs.sort_by(f64::total_cmp);
-            for pair in xs.chunks_exact(2) {
-                let c0 = (pair[0] - 0.5).ceil().max(0.0) as isize;
-                let c1 = ((pair[1] - 0.5).floor() as isize).min(self.size as isize - 1);
-                for col in c0..=c1 {
-                    self.put(col, (r0 + k) as isize, v);
+            for (col, c) in cover.iter().enumerate() {
+                if *c > 1e-6 {
+                    self.put(col as isize, row as isize, v * c.min(1.0) as f32);
                 }
             }
         }
     }
 
-    /// A 1-px polyline.
+    /// A polyline, anti-aliased: a pixel whose centre lies d < 1 px from it takes
+    /// `v * (1 - d)`, so the line's position is readable to a fraction of a pixel.
     fn line(&mut self, pts: &[Point], v: f32) {
         let lim = self.size as f64;
         for w in pts.windows(2) {
             let (a, b) = (self.px(w[0]), self.px(w[1]));
-            if (a.0 < 0.0 && b.0 < 0.0)
-                || (a.1 < 0.0 && b.1 < 0.0)
-                || (a.0 > lim && b.0 > lim)
-                || (a.1 > lim && b.1 > lim)
-            {
+            let (x0, x1) = (a.0.min(b.0) - 1.0, a.0.max(b.0) + 1.0);
+            let (y0, y1) = (a.1.min(b.1) - 1.0, a.1.max(b.1) + 1.0);
+            if x1 < 0.0 || y1 < 0.0 || x0 > lim || y0 > lim {
                 continue;
             }
-            let steps = ((b.0 - a.0).abs().max((b.1 - a.1).abs()) * 2.0).ceil().max(1.0) as usize;
-            for s in 0..=steps {
-                let t = s as f64 / steps as f64;
-                let (x, y) = (a.0 + (b.0 - a.0) * t, a.1 + (b.1 - a.1) * t);
-                self.put(x.floor() as isize, y.floor() as isize, v);
+            let (dx, dy) = (b.0 - a.0, b.1 - a.1);
+            let len2 = dx * dx + dy * dy;
+            let (c0, c1) =
+                (x0.max(0.0).floor() as usize, (x1.ceil().max(0.0) as usize).min(self.size));
+            let (r0, r1) =
+                (y0.max(0.0).floor() as usize, (y1.ceil().max(0.0) as usize).min(self.size));
+            for row in r0..r1 {
+                for col in c0..c1 {
+                    let (px, py) = (col as f64 + 0.5, row as f64 + 0.5);
+                    let t = if len2 > 0.0 {
+                        (((px - a.0) * dx + (py - a.1) * dy) / len2).clamp(0.0, 1.0)
+                    } else {
+                        0.0
+                    };
+                    let d = (px - a.0 - t * dx).hypot(py - a.1 - t * dy);
+                    if d < 1.0 {
+                        self.put(col as isize, row as isize, v * (1.0 - d) as f32);
+                    }
+                }
             }
         }
     }
@@ -283,8 +308,10 @@ mod tests {
         assert_eq!(at(&r, 2, c, c), 1.0);
         assert_eq!(at(&r, 2, c - 7, c), 1.0);
         assert_eq!(at(&r, 2, c + 12, c), 0.0);
-        // Centreline of lane 1 passes under the ego column; lane 1 is on the route.
-        assert_eq!(at(&r, 3, c, c + 10), 1.0);
+        // Centreline of lane 1 runs along the boundary between the two centre columns (y = 0),
+        // half a pixel from either centre: 0.5 in both; lane 1 is on the route.
+        assert_eq!((at(&r, 3, c - 1, c + 10), at(&r, 3, c, c + 10)), (0.5, 0.5));
+        assert_eq!(at(&r, 3, c + 1, c + 10), 0.0);
         assert_eq!(at(&r, 4, c, c + 10), 1.0);
         // The past frame (0.5 s ago) has the left-lane vehicle 5.5 m further back (11 m/s).
         let row_past = (c as f64 - (dx - 5.5) / 0.5).floor() as usize;
@@ -317,6 +344,38 @@ mod tests {
         assert_eq!(at(&ra, 2, c, 2), 1.0);
     }
 
+    /// The point of anti-aliasing: the intensity-weighted column of the centreline and of the
+    /// lane's left edge move with a lateral offset of a fraction of a pixel.
+    #[test]
+    fn sub_pixel_offsets_move_the_centreline_and_the_lane_edge() {
+        let s = builder::straight_road_scenario();
+        let map = MapIndex::new(&s.map);
+        let obs = LogObservations::new(&s);
+        let cfg = RasterConfig { size_px: 64, m_per_px: 1.25, history_frames: 0, ahead_m: 0.0 };
+        let row = 40;
+        let centre_col = |dy: f64| {
+            let mut scene = obs.scene(&s, &map, s.t0_index, 20);
+            let e = scene.ego.last_mut().unwrap();
+            let g = e.pose.transform_point(Point::new(0.0, dy));
+            e.pose = soe_scenario::Pose::new(g.x, g.y, e.pose.heading);
+            let r = build_raster(&scene, &cfg).unwrap();
+            // Lane 1's centreline near the centre column (lane 2's lies 2.8 px to the left).
+            let cols = 30..35;
+            let w: f64 = cols.clone().map(|c| f64::from(at(&r, 3, c, row))).sum();
+            let m: f64 = cols.map(|c| (c as f64 + 0.5) * f64::from(at(&r, 3, c, row))).sum();
+            let road: f64 = (0..64).map(|c| f64::from(at(&r, 2, c, row))).sum();
+            (m / w, road)
+        };
+        let (c0, road0) = centre_col(0.0);
+        for dy in [0.2, 0.4, -0.3] {
+            // The ego moves left by dy: the lane moves right by dy / 1.25 px.
+            let (c, road) = centre_col(dy);
+            assert!((c - c0 - dy / 1.25).abs() < 0.05, "dy {dy}: column {c} from {c0}");
+            // The road's covered width is conserved to within a small fraction of a pixel.
+            assert!((road - road0).abs() < 0.05, "dy {dy}: road {road} against {road0}");
+        }
+    }
+
     #[test]
     fn red_connector_lights_the_light_channel() {
         let s = builder::red_light_scenario(6.0);
@@ -330,7 +389,8 @@ mod tests {
         )
         .unwrap();
         let row = (48.0 - (62.0 - s.ego[s.t0_index].pose.x)).floor() as usize;
-        assert_eq!(at(&r, 5, 48, row), 1.0);
+        // The connector's centreline lies on a column boundary: half the value on either side.
+        assert_eq!(at(&r, 5, 47, row) + at(&r, 5, 48, row), 1.0);
         assert_eq!(at(&r, 5, 48, 48), 0.0);
     }
 }

@@ -106,10 +106,15 @@ pub fn target_from(
     Ok(out)
 }
 
-/// `target_from`, with the first `recovery_steps` poses blended from `now` into the expert's
-/// path (a smoothstep of the offset between `now` and the logged pose at `k`): the target of a
-/// perturbed sample then leads back to the expert without a jump. Unperturbed samples (`now`
-/// on the log) are unchanged.
+/// `target_from`, with the first `recovery_steps` poses replaced by a path from `now` back
+/// onto the expert's: the offset between them (position and velocity, in the frame of `now`)
+/// shrinks along a cubic Hermite curve to zero at the end of the window, so the target leaves
+/// with the ego's own heading and speed and joins the expert's path tangentially. Its headings
+/// are the path's tangents (the expert's heading turned by the angle between the two paths),
+/// because the tracker steers by a plan's headings: positions that return to the lane under
+/// headings parallel to it, or a plan that starts off the ego's heading, teach plans that the
+/// LQR drives parallel to the lane or around it (docs/models.md, Why the experts fail).
+/// Unperturbed samples (`now` on the log) are unchanged; 0 gives PlanTF's re-centred target.
 pub fn recovery_target(
     scenario: &Scenario,
     k: usize,
@@ -117,19 +122,62 @@ pub fn recovery_target(
     steps: usize,
     recovery_steps: usize,
 ) -> Result<Vec<f32>, FeatureError> {
+    const DT: f64 = 0.1;
     let mut out = target_from(scenario, k, now, steps)?;
     let logged = EgoFrame::new(now.pose).pose(scenario.ego[k].pose);
-    let offset = [-logged.x, -logged.y, -logged.heading];
-    if recovery_steps == 0 || offset.iter().all(|d| d.abs() < 1e-12) {
+    let log_v = scenario.ego[k].vx;
+    // Offset of `now` from the log (position, then velocity), in the frame of `now`.
+    let e0 = [-logged.x, -logged.y];
+    let de0 = [now.vx - log_v * logged.heading.cos(), -log_v * logged.heading.sin()];
+    let untouched = e0.iter().chain(&de0).all(|d| d.abs() < 1e-9) && logged.heading.abs() < 1e-9;
+    if recovery_steps == 0 || untouched {
         return Ok(out);
     }
-    for j in 0..recovery_steps.min(steps) {
-        let t = (j + 1) as f64 / recovery_steps as f64;
-        let keep = 1.0 - t * t * (3.0 - 2.0 * t);
-        for (c, d) in offset.iter().enumerate() {
-            out[3 * j + c] += (keep * d) as f32;
+    let window = recovery_steps.min(steps);
+    let horizon = recovery_steps as f64 * DT;
+    // Offset at path index i (time i * DT; index 0 is now), and the Hermite weight of the
+    // heading offset for speeds too low to have a tangent.
+    let offset = |i: usize| -> ([f64; 2], f64) {
+        let t = (i as f64 * DT / horizon).min(1.0);
+        let h00 = 2.0 * t * t * t - 3.0 * t * t + 1.0;
+        let h10 = (t * t * t - 2.0 * t * t + t) * horizon;
+        ([h00 * e0[0] + h10 * de0[0], h00 * e0[1] + h10 * de0[1]], h00)
+    };
+    let log_xy = |i: usize| -> [f64; 2] {
+        if i == 0 {
+            [logged.x, logged.y]
+        } else {
+            [f64::from(out[3 * (i - 1)]), f64::from(out[3 * (i - 1) + 1])]
         }
-        out[3 * j + 2] = soe_scenario::wrap_angle(f64::from(out[3 * j + 2])) as f32;
+    };
+    let path_xy = |i: usize| -> [f64; 2] {
+        let ([ox, oy], _) = offset(i);
+        let [x, y] = log_xy(i);
+        [x + ox, y + oy]
+    };
+    let poses: Vec<[f64; 3]> = (1..=window)
+        .map(|i| {
+            let [x, y] = path_xy(i);
+            let log_h = f64::from(out[3 * (i - 1) + 2]);
+            // Central differences, one-sided at the end of the log.
+            let (a, b) = (i - 1, (i + 1).min(steps));
+            let (u0, u1, p0, p1) = (log_xy(a), log_xy(b), path_xy(a), path_xy(b));
+            let du = [u1[0] - u0[0], u1[1] - u0[1]];
+            let dp = [p1[0] - p0[0], p1[1] - p0[1]];
+            // Below about 0.5 m/s a tangent is noise: blend the heading offset instead.
+            let min_len = 0.05 * (b - a) as f64;
+            let h = if du[0].hypot(du[1]) > min_len && dp[0].hypot(dp[1]) > min_len {
+                log_h + soe_scenario::angle_diff(dp[1].atan2(dp[0]), du[1].atan2(du[0]))
+            } else {
+                log_h - offset(i).1 * logged.heading
+            };
+            [x, y, soe_scenario::wrap_angle(h)]
+        })
+        .collect();
+    for (j, p) in poses.iter().enumerate() {
+        for (c, v) in p.iter().enumerate() {
+            out[3 * j + c] = *v as f32;
+        }
     }
     Ok(out)
 }
@@ -230,6 +278,33 @@ mod tests {
                     && t[3 * j + 2].abs() < 1e-6
             );
         }
+    }
+
+    #[test]
+    fn recovery_target_headings_follow_its_path_back_to_the_lane() {
+        let s = builder::straight_road_scenario();
+        let k = 40;
+        // 1 m to the right of the log (8 m/s straight ahead), heading along the road.
+        let mut now = s.ego[k];
+        let g = now.pose.transform_point(soe_scenario::Point::new(0.0, -1.0));
+        now.pose = soe_scenario::Pose::new(g.x, g.y, now.pose.heading);
+        let t = recovery_target(&s, k, &now, 80, 20).unwrap();
+        let pose =
+            |j: usize| (f64::from(t[3 * j]), f64::from(t[3 * j + 1]), f64::from(t[3 * j + 2]));
+        // Back on the lane (y = 1 in this frame) by the end of the window, parallel to it.
+        assert!((pose(19).1 - 1.0).abs() < 1e-4 && pose(19).2.abs() < 1e-2, "{:?}", pose(19));
+        // Turned towards the lane on the way, and each heading is its path's tangent.
+        assert!(pose(9).2 > 0.05, "heading {} at 1 s", pose(9).2);
+        for j in 1..19 {
+            let (a, b) = (pose(j - 1), pose(j + 1));
+            let tangent = (b.1 - a.1).atan2(b.0 - a.0);
+            assert!((pose(j).2 - tangent).abs() < 2e-3, "step {j}: {} vs {tangent}", pose(j).2);
+        }
+        // Unperturbed: the plain target.
+        assert_eq!(
+            recovery_target(&s, k, &s.ego[k], 80, 20).unwrap(),
+            target_from(&s, k, &s.ego[k], 80).unwrap()
+        );
     }
 
     #[test]

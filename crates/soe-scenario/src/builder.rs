@@ -315,6 +315,40 @@ pub fn curved_road_scenario(radius: f64, speed: f64, gap: f64) -> Scenario {
     s
 }
 
+/// A single-lane road that runs straight for `lead_in` metres from the ego's position at t0
+/// and then bends left with radius `radius`; the expert at `speed` behind a lead `gap` metres
+/// ahead. Unlike [`curved_road_scenario`] the ego starts on the straight, so the simulation's
+/// zero initial steering (nuPlan's) costs nothing and the bend is met in closed loop.
+pub fn bend_scenario(lead_in: f64, radius: f64, speed: f64, gap: f64) -> Scenario {
+    let start = 10.0 + speed * HISTORY_STEPS as f64 * 0.1 + lead_in;
+    let n = 200;
+    let reference: Vec<Point> = (0..=n)
+        .map(|k| {
+            let s = 400.0 * k as f64 / n as f64;
+            if s <= start {
+                DVec2::new(s, 0.0)
+            } else {
+                let a = (s - start) / radius;
+                DVec2::new(start + radius * a.sin(), radius - radius * a.cos())
+            }
+        })
+        .collect();
+    let map = road_map("bend_1_lane", &reference, 1, 3.5, Some(15.0));
+    let lane = map.lanes[0].centerline.clone();
+    let agents = vec![vehicle_along(1, &lane, 10.0 + gap, speed, SCENARIO_ITERATIONS, 4.8, 2.0)];
+    let mut s = scenario_on(
+        &format!("bend_r{radius:.0}"),
+        map,
+        &lane,
+        10.0,
+        speed,
+        agents,
+        LightStatus::Unknown,
+    );
+    s.scenario_type = ScenarioType::HighLateralAcceleration;
+    s
+}
+
 /// A signalised road whose light is red for `red_s` seconds after t0 and green afterwards;
 /// the expert approaches, stops at the line and drives on.
 pub fn red_light_scenario(red_s: f64) -> Scenario {
