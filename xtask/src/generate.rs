@@ -64,14 +64,14 @@ pub fn run(a: &GenArgs) -> Result<()> {
 
 /// The difficulty table of the `val` split as Markdown.
 pub fn difficulty(cfg: &SynthConfig, out: &std::path::Path) -> Result<String> {
-    let val = generate_split(cfg, Split::Val)?;
+    // Indexed once for the six runs.
+    let val = soe_eval::ScenarioSet::from_scenarios(generate_split(cfg, Split::Val)?);
     let mut cols: Vec<(String, BTreeMap<ScenarioType, f64>, f64)> = Vec::new();
     for planner in ["log", "idm", "pdm"] {
         for mode in [Mode::Nr, Mode::R] {
             let dir =
                 out.join("difficulty").join(format!("{planner}_{}", mode.agent_mode().short()));
-            let (_, scores) =
-                simulate_to(crate::sim::Source::Loaded(&val), planner, mode, &dir, 64)?;
+            let (_, scores) = simulate_to(&val, planner, mode, &dir, 64)?;
             let s = soe_metrics::summarize(&scores);
             let per: BTreeMap<ScenarioType, f64> =
                 s.per_type.iter().map(|(t, g)| (*t, 100.0 * g.score)).collect();

@@ -1,10 +1,10 @@
 //! `cargo xtask sim`: closed-loop simulation of scenario files with a rule-based planner.
 
-use anyhow::{Context, Result, bail};
+use anyhow::{Context, Result};
 use clap::{Args, ValueEnum};
 use indicatif::{ProgressBar, ProgressStyle};
-use soe_scenario::{AgentMode, MapIndex, Scenario, SimLog, io};
-use soe_sim::{Episode, SimConfig, simulate_batch};
+use soe_eval::{EvalConfig, ScenarioSet, evaluate_batches};
+use soe_scenario::{AgentMode, Scenario, SimLog, io};
 use std::path::{Path, PathBuf};
 
 #[derive(Copy, Clone, Debug, ValueEnum)]
@@ -45,23 +45,7 @@ pub struct SimArgs {
 
 /// Loads every scenario of a file or folder; the first bad file stops with its error.
 pub fn load_scenarios(path: &Path) -> Result<Vec<Scenario>> {
-    load_files(&scenario_files(path)?)
-}
-
-/// The scenario files of a file or folder; none is an error naming the path.
-pub fn scenario_files(path: &Path) -> Result<Vec<PathBuf>> {
-    let files = io::scenario_files(path)?;
-    if files.is_empty() {
-        bail!("{}: no .ron scenario files", path.display());
-    }
-    Ok(files)
-}
-
-/// Loads scenario files in parallel; on failure, the error of the first bad file in order.
-pub fn load_files(files: &[PathBuf]) -> Result<Vec<Scenario>> {
-    use rayon::prelude::*;
-    let loaded: Vec<_> = files.par_iter().map(|f| io::load_scenario(f)).collect();
-    loaded.into_iter().map(|r| r.map_err(anyhow::Error::from)).collect()
+    Ok(soe_eval::load_scenarios(path)?)
 }
 
 /// One summary row per simulated scenario.
@@ -122,28 +106,9 @@ fn summarize(s: &Scenario, log: &SimLog) -> SummaryRow {
     }
 }
 
-/// Where the scenarios of a simulation come from: already in memory, or files read one
-/// lockstep batch at a time (so that a run of thousands holds one batch).
-#[derive(Debug, Clone, Copy)]
-pub enum Source<'a> {
-    /// Loaded scenarios.
-    Loaded(&'a [Scenario]),
-    /// Scenario files, loaded per batch.
-    Files(&'a [std::path::PathBuf]),
-}
-
-impl Source<'_> {
-    fn len(&self) -> usize {
-        match self {
-            Source::Loaded(s) => s.len(),
-            Source::Files(f) => f.len(),
-        }
-    }
-}
-
-/// Simulates `scenarios` with `planner` and writes SimLogs plus `summary.csv` under `out`.
+/// Simulates `set` with `planner` and writes SimLogs plus `summary.csv` under `out`.
 pub fn simulate_to(
-    scenarios: Source<'_>,
+    set: &ScenarioSet,
     planner_name: &str,
     mode: Mode,
     out: &Path,
@@ -151,13 +116,13 @@ pub fn simulate_to(
 ) -> Result<(Vec<SummaryRow>, Vec<soe_metrics::ScenarioScore>)> {
     let mut planner = soe_planners::by_name(planner_name)
         .with_context(|| format!("unknown planner '{planner_name}' (log, idm, pdm)"))?;
-    simulate_with(scenarios, planner.as_mut(), mode, out, batch)
+    simulate_with(set, planner.as_mut(), mode, out, batch)
 }
 
-/// Simulates `scenarios` with any planner and writes SimLogs, `summary.csv` and `scores.csv`.
+/// Simulates `set` with any planner and writes SimLogs, `summary.csv` and `scores.csv`.
 /// Each lockstep batch is simulated, written, scored and dropped before the next.
 pub fn simulate_with(
-    scenarios: Source<'_>,
+    set: &ScenarioSet,
     planner: &mut dyn soe_sim::Planner,
     mode: Mode,
     out: &Path,
@@ -165,26 +130,18 @@ pub fn simulate_with(
 ) -> Result<(Vec<SummaryRow>, Vec<soe_metrics::ScenarioScore>)> {
     let planner_name = planner.name();
     let planner_name = planner_name.as_str();
-    let cfg = SimConfig::nuplan(mode.agent_mode());
-    let bar = ProgressBar::new(scenarios.len() as u64);
+    let cfg = EvalConfig { batch: batch.max(1), ..EvalConfig::nuplan(mode.agent_mode()) };
+    let bar = ProgressBar::new(set.len() as u64);
     bar.set_style(
         ProgressStyle::with_template("{prefix} [{bar:30}] {pos}/{len} {elapsed}")
             .unwrap_or_else(|_| ProgressStyle::default_bar()),
     );
     bar.set_prefix(format!("sim {planner_name}/{}", mode.agent_mode().short()));
     let mut rows = Vec::new();
-    let mut scores = Vec::with_capacity(scenarios.len());
+    let mut scores = Vec::with_capacity(set.len());
     std::fs::create_dir_all(out).with_context(|| format!("{}: cannot create", out.display()))?;
-    let batch = batch.max(1);
-    let mut run_chunk = |chunk: &[Scenario]| -> Result<()> {
-        let maps: Vec<MapIndex> = {
-            use rayon::prelude::*;
-            chunk.par_iter().map(|s| MapIndex::new(&s.map)).collect()
-        };
-        let eps: Vec<Episode<'_>> =
-            chunk.iter().zip(&maps).map(|(scenario, map)| Episode { scenario, map }).collect();
-        let logs = simulate_batch(&eps, planner, &cfg);
-        for (s, log) in chunk.iter().zip(&logs) {
+    evaluate_batches(planner, set, &cfg, |b| -> Result<()> {
+        for (s, log) in b.scenarios.iter().zip(b.logs) {
             let file = out.join(format!(
                 "{}.{}.{}.simlog.ron",
                 s.id,
@@ -194,22 +151,10 @@ pub fn simulate_with(
             io::save_simlog(log, &file)?;
             rows.push(summarize(s, log));
         }
-        scores.extend(crate::metrics::score_logs(&logs, chunk)?);
-        bar.inc(chunk.len() as u64);
+        scores.extend_from_slice(b.scores);
+        bar.inc(b.scenarios.len() as u64);
         Ok(())
-    };
-    match scenarios {
-        Source::Loaded(all) => {
-            for chunk in all.chunks(batch) {
-                run_chunk(chunk)?;
-            }
-        }
-        Source::Files(files) => {
-            for chunk in files.chunks(batch) {
-                run_chunk(&load_files(chunk)?)?;
-            }
-        }
-    }
+    })?;
     bar.finish_and_clear();
     let mut w = csv::Writer::from_writer(Vec::new());
     for r in &rows {
@@ -223,8 +168,9 @@ pub fn simulate_with(
 }
 
 pub fn run(a: &SimArgs) -> Result<()> {
-    let files = scenario_files(&a.scenarios)?;
-    let (rows, scores) = simulate_to(Source::Files(&files), &a.planner, a.mode, &a.out, a.batch)?;
+    // Streamed a batch at a time: a folder of thousands holds one batch.
+    let set = ScenarioSet::load_with(&a.scenarios, 0)?;
+    let (rows, scores) = simulate_to(&set, &a.planner, a.mode, &a.out, a.batch)?;
     let failed = rows.iter().filter(|r| r.failed).count();
     println!(
         "{} scenarios simulated with {} ({:?}); {} failed; SimLogs and summary.csv in {}",

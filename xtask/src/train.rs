@@ -160,7 +160,7 @@ pub fn run_eval(a: &EvalArgs) -> Result<()> {
     let data = world(&a.profile, &root)?;
     let split = Split::from_name(&a.split)
         .with_context(|| format!("unknown split '{}' (train, train-val, val, test)", a.split))?;
-    let scenarios = load_scenarios(&data.join(split.name()))?;
+    let set = soe_eval::ScenarioSet::load(&data.join(split.name()))?;
     let (name, out) = match a.planner.strip_prefix("ckpt:") {
         Some(p) => {
             let tag = Path::new(p)
@@ -195,18 +195,9 @@ pub fn run_eval(a: &EvalArgs) -> Result<()> {
     let scores = match a.planner.strip_prefix("ckpt:") {
         Some(p) => {
             let mut planner = LearnedPlanner::load(Path::new(p), name.clone())?;
-            crate::sim::simulate_with(
-                crate::sim::Source::Loaded(&scenarios),
-                &mut planner,
-                a.mode,
-                &out,
-                64,
-            )?
-            .1
+            crate::sim::simulate_with(&set, &mut planner, a.mode, &out, 64)?.1
         }
-        None => {
-            simulate_to(crate::sim::Source::Loaded(&scenarios), &a.planner, a.mode, &out, 64)?.1
-        }
+        None => simulate_to(&set, &a.planner, a.mode, &out, 64)?.1,
     };
     crate::metrics::print_summary(
         &format!(

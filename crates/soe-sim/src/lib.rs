@@ -14,5 +14,7 @@ pub mod trajectory;
 pub mod vehicle;
 
 pub use history::{HISTORY_BUFFER_SIZE, HistoryBuffer, HistorySample};
-pub use planner::{Planner, PlannerError, PlannerInitialization, PlannerInput};
+pub use planner::{
+    FnPlanner, Planner, PlannerError, PlannerInitialization, PlannerInput, planner_fn,
+};
 pub use runner::{EgoController, Episode, SimConfig, simulate, simulate_batch};

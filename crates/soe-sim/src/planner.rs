@@ -60,8 +60,11 @@ pub trait Planner: Send {
     fn name(&self) -> String;
 
     /// Called once before iteration 0 with every scenario of the batch. Returns one result
-    /// per initialisation, in order; an error fails that scenario.
-    fn initialize(&mut self, inits: &[PlannerInitialization<'_>]) -> Vec<Result<(), PlannerError>>;
+    /// per initialisation, in order; an error fails that scenario. The default accepts all:
+    /// a planner without per-scenario state needs nothing here.
+    fn initialize(&mut self, inits: &[PlannerInitialization<'_>]) -> Vec<Result<(), PlannerError>> {
+        inits.iter().map(|_| Ok(())).collect()
+    }
 
     /// Plans every input (same iteration, distinct slots). Returns one result per input, in
     /// order: a trajectory starting now, rear-axle poses in the map frame.
@@ -70,5 +73,38 @@ pub trait Planner: Send {
     /// Which expert planned `iteration` (Sequence of Experts); `None` for single planners.
     fn expert_index(&self, _iteration: usize) -> Option<u8> {
         None
+    }
+}
+
+/// A planner from a name and a function of one input: the shortest way to put someone
+/// else's planning code into the simulator (see [`planner_fn`]).
+pub struct FnPlanner<F> {
+    name: String,
+    plan: F,
+}
+
+impl<F> std::fmt::Debug for FnPlanner<F> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("FnPlanner").field("name", &self.name).finish_non_exhaustive()
+    }
+}
+
+/// Wraps `plan`, called once per scenario and step, as a [`Planner`] named `name`.
+pub fn planner_fn<F>(name: impl Into<String>, plan: F) -> FnPlanner<F>
+where
+    F: FnMut(&PlannerInput<'_>) -> Result<Trajectory, PlannerError> + Send,
+{
+    FnPlanner { name: name.into(), plan }
+}
+
+impl<F> Planner for FnPlanner<F>
+where
+    F: FnMut(&PlannerInput<'_>) -> Result<Trajectory, PlannerError> + Send,
+{
+    fn name(&self) -> String {
+        self.name.clone()
+    }
+    fn plan(&mut self, inputs: &[PlannerInput<'_>]) -> Vec<Result<Trajectory, PlannerError>> {
+        inputs.iter().map(|i| (self.plan)(i)).collect()
     }
 }

@@ -8,10 +8,11 @@
 use anyhow::{Context, Result, bail};
 use serde::{Deserialize, Serialize};
 use soe_compose::{Schedule, SoePlanner};
+use soe_eval::{EvalConfig, ScenarioSet};
 use soe_metrics::ScoreRow;
 use soe_models::planner::LearnedPlanner;
-use soe_scenario::{AgentMode, MapIndex, Scenario, io};
-use soe_sim::{Episode, Planner, PlannerError, PlannerInitialization, PlannerInput, SimConfig};
+use soe_scenario::{AgentMode, io};
+use soe_sim::{Planner, PlannerError, PlannerInitialization, PlannerInput};
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
@@ -239,62 +240,6 @@ impl Planner for Timed {
 /// larger splits are read from disk a lockstep batch at a time, so that memory stays flat.
 pub const RESIDENT_SPLIT_BYTES: u64 = 512 << 20;
 
-/// A split: its scenario files, and the scenarios with their map indexes when it is small
-/// enough to keep (see [`RESIDENT_SPLIT_BYTES`]).
-pub struct SplitData {
-    /// Scenario files in order.
-    pub files: Vec<PathBuf>,
-    resident: Option<(Vec<Scenario>, Vec<MapIndex>)>,
-}
-
-fn load_chunk(files: &[PathBuf]) -> Result<(Vec<Scenario>, Vec<MapIndex>)> {
-    use rayon::prelude::*;
-    let scenarios = crate::sim::load_files(files)?;
-    let maps = scenarios.par_iter().map(|s| MapIndex::new(&s.map)).collect();
-    Ok((scenarios, maps))
-}
-
-impl SplitData {
-    /// Opens a split folder, loading it whole when it is at most `resident_bytes` of files.
-    pub fn load(dir: &Path, resident_bytes: u64) -> Result<Self> {
-        let files = crate::sim::scenario_files(dir)?;
-        let mut bytes = 0u64;
-        for f in &files {
-            bytes += std::fs::metadata(f).with_context(|| format!("{}", f.display()))?.len();
-        }
-        let resident = if bytes <= resident_bytes { Some(load_chunk(&files)?) } else { None };
-        Ok(Self { files, resident })
-    }
-
-    /// Number of scenarios.
-    pub fn len(&self) -> usize {
-        self.files.len()
-    }
-
-    /// Calls `f` on each run of up to `batch` scenarios in file order.
-    fn for_chunks(
-        &self,
-        batch: usize,
-        mut f: impl FnMut(&[Scenario], &[MapIndex]) -> Result<()>,
-    ) -> Result<()> {
-        let batch = batch.max(1);
-        match &self.resident {
-            Some((scenarios, maps)) => {
-                for (s, m) in scenarios.chunks(batch).zip(maps.chunks(batch)) {
-                    f(s, m)?;
-                }
-            }
-            None => {
-                for files in self.files.chunks(batch) {
-                    let (s, m) = load_chunk(files)?;
-                    f(&s, &m)?;
-                }
-            }
-        }
-        Ok(())
-    }
-}
-
 /// The store of records and timings under `runs/P/eval`.
 pub struct Store {
     /// Folder.
@@ -349,27 +294,21 @@ impl Store {
     }
 
     /// Evaluates `item` on `data` and stores the record and timing (each written atomically).
-    pub fn evaluate(&self, item: &Item, data: &SplitData) -> Result<Record> {
+    pub fn evaluate(&self, item: &Item, data: &ScenarioSet) -> Result<Record> {
         let key = item.key(&self.world_hash, self.batch);
         let t0 = Instant::now();
         let mut planner =
             Timed { inner: item.policy.build()?, spent: Duration::ZERO, scenario_steps: 0 };
-        let cfg = SimConfig::nuplan(item.agent_mode());
+        let cfg = EvalConfig { batch: self.batch, ..EvalConfig::nuplan(item.agent_mode()) };
         let name = item.policy.name();
         // Each lockstep batch is simulated, scored and reduced to its rows (and traces) before
         // the next, so an evaluation holds one batch of logs, whatever the split's size.
         let mut rows = Vec::with_capacity(data.len());
         let mut traces = Vec::new();
-        data.for_chunks(self.batch, |chunk, maps| {
-            let eps: Vec<Episode<'_>> =
-                chunk.iter().zip(maps).map(|(scenario, map)| Episode { scenario, map }).collect();
-            let logs = soe_sim::simulate_batch(&eps, &mut planner, &cfg);
-            let triples: Vec<_> =
-                logs.iter().zip(chunk).zip(maps).map(|((l, s), m)| (l, s, m)).collect();
-            let scores = soe_metrics::score_batch(&triples, &soe_metrics::MetricConfig::nuplan());
-            rows.extend(scores.iter().map(ScoreRow::from));
+        soe_eval::evaluate_batches(&mut planner, data, &cfg, |b| -> Result<()> {
+            rows.extend(b.scores.iter().map(ScoreRow::from));
             if item.traces {
-                traces.extend(logs.iter().map(|l| soe_report::trace::Trace::from_log(l, &name)));
+                traces.extend(b.logs.iter().map(|l| soe_report::trace::Trace::from_log(l, &name)));
             }
             Ok(())
         })?;

@@ -14,10 +14,11 @@ pub mod results;
 use crate::progress::Progress;
 use crate::train::{Learned, run_dir, train_profile, world};
 use anyhow::{Context, Result, bail};
-use cache::{Checkpoint, Item, Policy, Record, SplitData, Store};
+use cache::{Checkpoint, Item, Policy, Record, Store};
 use clap::Args;
 use config::PipelineConfig;
 use soe_compose::{EpochScore, Schedule, ScoreMatrix, best_epoch};
+use soe_eval::ScenarioSet;
 use soe_models::data::LogData;
 use soe_scenario::AgentMode;
 use soe_synth::Split;
@@ -90,7 +91,7 @@ pub struct Ctx {
     pub shard: Option<Shard>,
     /// Evaluations run at once.
     pub jobs: usize,
-    splits: BTreeMap<String, SplitData>,
+    splits: BTreeMap<String, ScenarioSet>,
     /// Wall time of every stage so far, in order (timings.json `stages`, the final summary).
     pub times: StageTimes,
 }
@@ -162,9 +163,9 @@ pub fn mode_of(s: &str) -> AgentMode {
 }
 
 impl Ctx {
-    fn split(&mut self, name: &str) -> Result<&SplitData> {
+    fn split(&mut self, name: &str) -> Result<&ScenarioSet> {
         if !self.splits.contains_key(name) {
-            let d = SplitData::load(&self.data.join(name), cache::RESIDENT_SPLIT_BYTES)?;
+            let d = ScenarioSet::load_with(&self.data.join(name), cache::RESIDENT_SPLIT_BYTES)?;
             self.splits.insert(name.to_string(), d);
         }
         self.splits.get(name).context("split cache")
