@@ -299,18 +299,16 @@ pub fn straight_road_scenario() -> Scenario {
 /// behind a lead at the same speed `gap` metres ahead.
 pub fn curved_road_scenario(radius: f64, speed: f64, gap: f64) -> Scenario {
     let reference = reference_line(400.0, Some(radius), 2.0);
-    let map = road_map("curved_1_lane", &reference, 1, 3.5, Some(15.0));
+    lane_with_lead(&format!("curved_r{radius:.0}"), "curved_1_lane", &reference, speed, gap)
+}
+
+/// A 3.5 m single-lane road along `reference`, the expert from 10 m at `speed` behind a lead
+/// `gap` metres ahead at the same speed: a high-lateral-acceleration case when it curves.
+fn lane_with_lead(id: &str, map_name: &str, reference: &[Point], speed: f64, gap: f64) -> Scenario {
+    let map = road_map(map_name, reference, 1, 3.5, Some(15.0));
     let lane = map.lanes[0].centerline.clone();
     let agents = vec![vehicle_along(1, &lane, 10.0 + gap, speed, SCENARIO_ITERATIONS, 4.8, 2.0)];
-    let mut s = scenario_on(
-        &format!("curved_r{radius:.0}"),
-        map,
-        &lane,
-        10.0,
-        speed,
-        agents,
-        LightStatus::Unknown,
-    );
+    let mut s = scenario_on(id, map, &lane, 10.0, speed, agents, LightStatus::Unknown);
     s.scenario_type = ScenarioType::HighLateralAcceleration;
     s
 }
@@ -333,20 +331,7 @@ pub fn bend_scenario(lead_in: f64, radius: f64, speed: f64, gap: f64) -> Scenari
             }
         })
         .collect();
-    let map = road_map("bend_1_lane", &reference, 1, 3.5, Some(15.0));
-    let lane = map.lanes[0].centerline.clone();
-    let agents = vec![vehicle_along(1, &lane, 10.0 + gap, speed, SCENARIO_ITERATIONS, 4.8, 2.0)];
-    let mut s = scenario_on(
-        &format!("bend_r{radius:.0}"),
-        map,
-        &lane,
-        10.0,
-        speed,
-        agents,
-        LightStatus::Unknown,
-    );
-    s.scenario_type = ScenarioType::HighLateralAcceleration;
-    s
+    lane_with_lead(&format!("bend_r{radius:.0}"), "bend_1_lane", &reference, speed, gap)
 }
 
 /// A signalised road whose light is red for `red_s` seconds after t0 and green afterwards;
