@@ -88,7 +88,9 @@ impl Canvas<'_> {
     /// takes `v` times the fraction of it the polygon covers (four sub-rows, exact spans
     /// across), so an offset of a fraction of a pixel still changes the image. A binary fill
     /// at 1.25 m/px shows no lateral offset below about half a metre, and the model then
-    /// cannot see how far it is from the lane centre.
+    /// cannot see how far it is from the lane centre. Polygons combine by maximum, so two that
+    /// share an edge leave a seam of 0.5 to 1 along it where nothing else covers it (between
+    /// adjacent lanes in the route channel: their boundary stays visible).
     fn fill(&mut self, poly: &[Point], v: f32) {
         const SUB: usize = 4;
         let n = poly.len();
