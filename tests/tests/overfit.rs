@@ -4,15 +4,15 @@
 //! in it would leave the open-loop error small and the closed-loop drive off the road.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
+use soe_eval::{EvalConfig, ScenarioSet, evaluate};
 use soe_features::{RasterConfig, SampleConfig, VectorConfig};
-use soe_metrics::score_scenario;
 use soe_models::data::LogData;
 use soe_models::planner::LearnedPlanner;
 use soe_models::train::epoch_dir;
 use soe_models::{PlanTfConfig, PlannerKind, RasterCnnConfig, TrainConfig, train};
 use soe_planners::LogReplayPlanner;
-use soe_scenario::{AgentMode, MapIndex, Scenario, builder};
-use soe_sim::{Episode, Planner, SimConfig, simulate_batch};
+use soe_scenario::{AgentMode, builder};
+use soe_sim::Planner;
 
 /// Small models, every log index, the state perturbation with the Hermite recovery target: the
 /// point is to fit one log, and to know how to get back onto it from the small offsets the
@@ -60,14 +60,15 @@ fn overfit_config(planner: PlannerKind) -> TrainConfig {
     c
 }
 
-/// CL-NR of `planner` on `s`; `SOE_OVERFIT_DEBUG=1` prints the multipliers and the ego's
-/// distance from the log every second.
-fn closed_loop(s: &Scenario, map: &MapIndex, planner: &mut dyn Planner) -> f64 {
-    let eps = [Episode { scenario: s, map }];
-    let logs = simulate_batch(&eps, planner, &SimConfig::nuplan(AgentMode::NonReactive));
-    assert!(logs[0].failure.is_none(), "{:?}", logs[0].failure);
-    let sc = score_scenario(&logs[0], s, map);
+/// CL-NR of `planner` on the one scenario of `set`; `SOE_OVERFIT_DEBUG=1` prints the
+/// multipliers and the ego's distance from the log every second.
+fn closed_loop(set: &ScenarioSet, planner: &mut dyn Planner) -> f64 {
+    let cfg = EvalConfig { keep_logs: true, ..EvalConfig::nuplan(AgentMode::NonReactive) };
+    let eval = evaluate(planner, set, &cfg).unwrap();
+    let (log, sc) = (&eval.logs[0], &eval.scores[0]);
+    assert!(log.failure.is_none(), "{:?}", log.failure);
     if std::env::var("SOE_OVERFIT_DEBUG").is_ok() {
+        let s = &set.resident().unwrap().0[0];
         eprintln!("{} {:?}", planner.name(), sc.flags);
         eprintln!(
             "coll {} driv {} dir {} mprog {} prog {} ttc {} speed {} comf {}",
@@ -80,7 +81,7 @@ fn closed_loop(s: &Scenario, map: &MapIndex, planner: &mut dyn Planner) -> f64 {
             sc.speed_limit_compliance,
             sc.ego_is_comfortable
         );
-        for st in logs[0].steps.iter().step_by(10) {
+        for st in log.steps.iter().step_by(10) {
             let e = s.ego[s.log_index(st.iteration)];
             eprintln!(
                 "it {} d {:.2} m  v {:.2} (log {:.2})  dh {:.3}",
@@ -100,8 +101,8 @@ fn each_learned_planner_overfits_a_bend_and_drives_it_like_log_replay() {
     // 30 m of straight, then a left bend of radius 80 m at 12 m/s (1.8 m/s^2 lateral), behind a
     // lead 30 m ahead, in a 3.5 m lane: 0.6 m of margin on either side of the ego.
     let s = builder::bend_scenario(30.0, 80.0, 12.0, 30.0);
-    let map = MapIndex::new(&s.map);
-    let reference = closed_loop(&s, &map, &mut LogReplayPlanner);
+    let set = ScenarioSet::from_scenarios(vec![s.clone()]);
+    let reference = closed_loop(&set, &mut LogReplayPlanner);
     let mut failures = Vec::new();
     for planner in [PlannerKind::Raster, PlannerKind::Plantf] {
         let cfg = overfit_config(planner);
@@ -115,7 +116,7 @@ fn each_learned_planner_overfits_a_bend_and_drives_it_like_log_replay() {
         let reports = train(&cfg, &data, &data, &run, |_| {}).unwrap();
         let last = reports.last().unwrap();
         let mut learned = LearnedPlanner::load(&epoch_dir(&run, cfg.epochs), "overfit").unwrap();
-        let score = closed_loop(&s, &map, &mut learned);
+        let score = closed_loop(&set, &mut learned);
         let _ = std::fs::remove_dir_all(&run);
         eprintln!(
             "{}: open-loop ADE {:.3} m, CL-NR {score:.3}, log replay {reference:.3}",

@@ -7,12 +7,12 @@
 //! tracker steers by headings, so a lateral offset is never corrected.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
+use soe_eval::{EvalConfig, ScenarioSet, evaluate};
 use soe_features::EgoFrame;
 use soe_features::sample::recovery_target;
-use soe_metrics::score_scenario;
 use soe_planners::LogReplayPlanner;
-use soe_scenario::{AgentMode, MapIndex, Pose, Scenario, Trajectory, TrajectoryPoint, builder};
-use soe_sim::{Episode, Planner, PlannerError, PlannerInitialization, PlannerInput, SimConfig};
+use soe_scenario::{AgentMode, Pose, Scenario, Trajectory, TrajectoryPoint, builder};
+use soe_sim::{Planner, PlannerError, PlannerInput};
 
 const HORIZON: usize = 80;
 
@@ -24,9 +24,6 @@ struct TargetPlanner {
 impl Planner for TargetPlanner {
     fn name(&self) -> String {
         format!("target-rec{}", self.recovery_steps)
-    }
-    fn initialize(&mut self, inits: &[PlannerInitialization<'_>]) -> Vec<Result<(), PlannerError>> {
-        inits.iter().map(|_| Ok(())).collect()
     }
     fn plan(&mut self, inputs: &[PlannerInput<'_>]) -> Vec<Result<Trajectory, PlannerError>> {
         inputs.iter().map(|inp| Ok(self.plan_one(inp))).collect()
@@ -66,10 +63,10 @@ impl TargetPlanner {
 
 /// CL-NR and the largest lateral offset from the log after the first `settle` iterations.
 fn drive(s: &Scenario, planner: &mut dyn Planner, settle: usize) -> (f64, f64) {
-    let map = MapIndex::new(&s.map);
-    let eps = [Episode { scenario: s, map: &map }];
-    let log = soe_sim::simulate_batch(&eps, planner, &SimConfig::nuplan(AgentMode::NonReactive))
-        .remove(0);
+    let set = ScenarioSet::from_scenarios(vec![s.clone()]);
+    let cfg = EvalConfig { keep_logs: true, ..EvalConfig::nuplan(AgentMode::NonReactive) };
+    let eval = evaluate(planner, &set, &cfg).unwrap();
+    let log = &eval.logs[0];
     assert!(log.failure.is_none(), "{}: {:?}", planner.name(), log.failure);
     let worst = log
         .steps
@@ -80,7 +77,7 @@ fn drive(s: &Scenario, planner: &mut dyn Planner, settle: usize) -> (f64, f64) {
             EgoFrame::new(e.pose).point(st.ego.pose.point()).y.abs()
         })
         .fold(0.0, f64::max);
-    (score_scenario(&log, s, &map).score, worst)
+    (eval.scores[0].score, worst)
 }
 
 #[test]

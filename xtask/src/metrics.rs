@@ -93,7 +93,7 @@ pub fn print_summary(title: &str, summary: &Summary) {
 }
 
 pub fn run(a: &MetricsArgs) -> Result<()> {
-    let scenarios = crate::sim::load_scenarios(&a.scenarios)?;
+    let scenarios = soe_eval::load_scenarios(&a.scenarios)?;
     let rd = std::fs::read_dir(&a.simlogs)
         .with_context(|| format!("{}: cannot read", a.simlogs.display()))?;
     let mut files: Vec<PathBuf> = rd

@@ -43,11 +43,6 @@ pub struct SimArgs {
     pub batch: usize,
 }
 
-/// Loads every scenario of a file or folder; the first bad file stops with its error.
-pub fn load_scenarios(path: &Path) -> Result<Vec<Scenario>> {
-    Ok(soe_eval::load_scenarios(path)?)
-}
-
 /// One summary row per simulated scenario.
 #[derive(Debug, serde::Serialize)]
 pub struct SummaryRow {

@@ -1,9 +1,10 @@
 //! `cargo xtask train` and `cargo xtask eval`: learned planners on the synthetic world.
 
-use crate::sim::{Mode, load_scenarios, simulate_to};
+use crate::sim::{Mode, simulate_to};
 use anyhow::{Context, Result, bail};
 use clap::{Args, ValueEnum};
 use indicatif::{ProgressBar, ProgressStyle};
+use soe_eval::load_scenarios;
 use soe_models::data::LogData;
 use soe_models::planner::LearnedPlanner;
 use soe_models::{PlannerKind, TrainProfile, train};

@@ -21,14 +21,19 @@ fn load_files(files: &[PathBuf]) -> Result<Vec<Scenario>, EvalError> {
     loaded.into_iter().map(|r| r.map_err(EvalError::from)).collect()
 }
 
-/// Every scenario of a `.ron` file or a folder of them, without map indexes (for training
-/// data, which indexes its own); none is an error naming the path.
-pub fn load_scenarios(path: &Path) -> Result<Vec<Scenario>, EvalError> {
+/// The scenario files of a `.ron` file or a folder; none is an error naming the path.
+fn scenario_files(path: &Path) -> Result<Vec<PathBuf>, EvalError> {
     let files = io::scenario_files(path)?;
     if files.is_empty() {
         return Err(EvalError::NoScenarios(path.to_path_buf()));
     }
-    load_files(&files)
+    Ok(files)
+}
+
+/// Every scenario of a `.ron` file or a folder of them, without map indexes (for training
+/// data, which indexes its own); none is an error naming the path.
+pub fn load_scenarios(path: &Path) -> Result<Vec<Scenario>, EvalError> {
+    load_files(&scenario_files(path)?)
 }
 
 fn indexed(scenarios: Vec<Scenario>) -> (Vec<Scenario>, Vec<MapIndex>) {
@@ -45,10 +50,7 @@ impl ScenarioSet {
 
     /// [`ScenarioSet::load`] with another threshold (0: always stream).
     pub fn load_with(path: &Path, resident_bytes: u64) -> Result<Self, EvalError> {
-        let files = io::scenario_files(path)?;
-        if files.is_empty() {
-            return Err(EvalError::NoScenarios(path.to_path_buf()));
-        }
+        let files = scenario_files(path)?;
         let mut bytes = 0u64;
         for f in &files {
             bytes += std::fs::metadata(f)

@@ -7,7 +7,7 @@ use crate::frame::EgoFrame;
 use crate::scene::{LogObservations, SceneView};
 use serde::{Deserialize, Serialize};
 use soe_scenario::shapes::ConvexShape;
-use soe_scenario::{EgoState, MapIndex, Scenario, VehicleParameters};
+use soe_scenario::{EgoState, MapIndex, Point, Scenario, VehicleParameters};
 
 /// Which samples to cut and how to augment them.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -127,51 +127,47 @@ pub fn recovery_target(
     let logged = EgoFrame::new(now.pose).pose(scenario.ego[k].pose);
     let log_v = scenario.ego[k].vx;
     // Offset of `now` from the log (position, then velocity), in the frame of `now`.
-    let e0 = [-logged.x, -logged.y];
-    let de0 = [now.vx - log_v * logged.heading.cos(), -log_v * logged.heading.sin()];
-    let untouched = e0.iter().chain(&de0).all(|d| d.abs() < 1e-9) && logged.heading.abs() < 1e-9;
+    let e0 = Point::new(-logged.x, -logged.y);
+    let de0 = Point::new(now.vx - log_v * logged.heading.cos(), -log_v * logged.heading.sin());
+    let untouched =
+        [e0.x, e0.y, de0.x, de0.y].iter().all(|d| d.abs() < 1e-9) && logged.heading.abs() < 1e-9;
     if recovery_steps == 0 || untouched {
         return Ok(out);
     }
     let window = recovery_steps.min(steps);
     let horizon = recovery_steps as f64 * DT;
-    // Offset at path index i (time i * DT; index 0 is now), and the Hermite weight of the
-    // heading offset for speeds too low to have a tangent.
-    let offset = |i: usize| -> ([f64; 2], f64) {
+    // The Hermite weights at path index i (time i * DT; index 0 is now): h00 also blends the
+    // heading offset where the speed is too low to have a tangent.
+    let weights = |i: usize| -> (f64, f64) {
         let t = (i as f64 * DT / horizon).min(1.0);
-        let h00 = 2.0 * t * t * t - 3.0 * t * t + 1.0;
-        let h10 = (t * t * t - 2.0 * t * t + t) * horizon;
-        ([h00 * e0[0] + h10 * de0[0], h00 * e0[1] + h10 * de0[1]], h00)
+        (2.0 * t * t * t - 3.0 * t * t + 1.0, (t * t * t - 2.0 * t * t + t) * horizon)
     };
-    let log_xy = |i: usize| -> [f64; 2] {
+    let log_xy = |i: usize| -> Point {
         if i == 0 {
-            [logged.x, logged.y]
+            Point::new(logged.x, logged.y)
         } else {
-            [f64::from(out[3 * (i - 1)]), f64::from(out[3 * (i - 1) + 1])]
+            Point::new(f64::from(out[3 * (i - 1)]), f64::from(out[3 * (i - 1) + 1]))
         }
     };
-    let path_xy = |i: usize| -> [f64; 2] {
-        let ([ox, oy], _) = offset(i);
-        let [x, y] = log_xy(i);
-        [x + ox, y + oy]
+    let path_xy = |i: usize| -> Point {
+        let (h00, h10) = weights(i);
+        log_xy(i) + (e0 * h00 + de0 * h10)
     };
     let poses: Vec<[f64; 3]> = (1..=window)
         .map(|i| {
-            let [x, y] = path_xy(i);
+            let p = path_xy(i);
             let log_h = f64::from(out[3 * (i - 1) + 2]);
             // Central differences, one-sided at the end of the log.
             let (a, b) = (i - 1, (i + 1).min(steps));
-            let (u0, u1, p0, p1) = (log_xy(a), log_xy(b), path_xy(a), path_xy(b));
-            let du = [u1[0] - u0[0], u1[1] - u0[1]];
-            let dp = [p1[0] - p0[0], p1[1] - p0[1]];
+            let (du, dp) = (log_xy(b) - log_xy(a), path_xy(b) - path_xy(a));
             // Below about 0.5 m/s a tangent is noise: blend the heading offset instead.
             let min_len = 0.05 * (b - a) as f64;
-            let h = if du[0].hypot(du[1]) > min_len && dp[0].hypot(dp[1]) > min_len {
-                log_h + soe_scenario::angle_diff(dp[1].atan2(dp[0]), du[1].atan2(du[0]))
+            let h = if du.x.hypot(du.y) > min_len && dp.x.hypot(dp.y) > min_len {
+                log_h + soe_scenario::angle_diff(dp.y.atan2(dp.x), du.y.atan2(du.x))
             } else {
-                log_h - offset(i).1 * logged.heading
+                log_h - weights(i).0 * logged.heading
             };
-            [x, y, soe_scenario::wrap_angle(h)]
+            [p.x, p.y, soe_scenario::wrap_angle(h)]
         })
         .collect();
     for (j, p) in poses.iter().enumerate() {
@@ -187,7 +183,7 @@ pub fn recovery_target(
 pub fn perturb(scene: &mut SceneView<'_>, bounds: &[f64; 5], rng: &mut SampleRng) -> bool {
     let Some(cur) = scene.ego.last().copied() else { return false };
     let frame = EgoFrame::new(cur.pose);
-    let local = soe_scenario::Point::new(rng.sym(bounds[0]), rng.sym(bounds[1]));
+    let local = Point::new(rng.sym(bounds[0]), rng.sym(bounds[1]));
     let g = cur.pose.transform_point(local);
     let mut e = cur;
     e.pose = soe_scenario::Pose::new(
@@ -286,7 +282,7 @@ mod tests {
         let k = 40;
         // 1 m to the right of the log (8 m/s straight ahead), heading along the road.
         let mut now = s.ego[k];
-        let g = now.pose.transform_point(soe_scenario::Point::new(0.0, -1.0));
+        let g = now.pose.transform_point(Point::new(0.0, -1.0));
         now.pose = soe_scenario::Pose::new(g.x, g.y, now.pose.heading);
         let t = recovery_target(&s, k, &now, 80, 20).unwrap();
         let pose =

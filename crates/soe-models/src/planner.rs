@@ -13,7 +13,7 @@ use burn::prelude::*;
 use rayon::prelude::*;
 use soe_features::{EgoFrame, SceneView, build_raster, build_vector};
 use soe_scenario::{Pose, Trajectory, TrajectoryPoint};
-use soe_sim::{Planner, PlannerError, PlannerInitialization, PlannerInput};
+use soe_sim::{Planner, PlannerError, PlannerInput};
 use std::path::Path;
 
 /// The most likely mode's trajectory `[B, steps, 4]` (x, y, cos, sin).
@@ -136,10 +136,6 @@ impl LearnedPlanner {
 impl Planner for LearnedPlanner {
     fn name(&self) -> String {
         self.name.clone()
-    }
-
-    fn initialize(&mut self, inits: &[PlannerInitialization<'_>]) -> Vec<Result<(), PlannerError>> {
-        inits.iter().map(|_| Ok(())).collect()
     }
 
     fn plan(&mut self, inputs: &[PlannerInput<'_>]) -> Vec<Result<Trajectory, PlannerError>> {

@@ -1,7 +1,7 @@
 //! The expert: replays the logged ego trajectory (nuPlan's `LogFuturePlanner`).
 
 use soe_scenario::{Pose, Trajectory, TrajectoryPoint};
-use soe_sim::{Planner, PlannerError, PlannerInitialization, PlannerInput};
+use soe_sim::{Planner, PlannerError, PlannerInput};
 
 /// Horizon of the replayed trajectory, s.
 pub const LOG_HORIZON_S: f64 = 8.0;
@@ -16,10 +16,6 @@ pub struct LogReplayPlanner;
 impl Planner for LogReplayPlanner {
     fn name(&self) -> String {
         "log".into()
-    }
-
-    fn initialize(&mut self, inits: &[PlannerInitialization<'_>]) -> Vec<Result<(), PlannerError>> {
-        inits.iter().map(|_| Ok(())).collect()
     }
 
     fn plan(&mut self, inputs: &[PlannerInput<'_>]) -> Vec<Result<Trajectory, PlannerError>> {

@@ -279,8 +279,8 @@ fn train_stage(ctx: &Ctx, planner: Learned) -> Result<Vec<TrainedRun>> {
     }
     if !todo.is_empty() {
         let sample = &plan[todo[0]].1.sample;
-        let tr = LogData::new(crate::sim::load_scenarios(&train_dir)?, sample);
-        let va = LogData::new(crate::sim::load_scenarios(&val_dir)?, sample);
+        let tr = LogData::new(soe_eval::load_scenarios(&train_dir)?, sample);
+        let va = LogData::new(soe_eval::load_scenarios(&val_dir)?, sample);
         let epochs: usize = todo.iter().map(|&k| plan[k].1.epochs).sum();
         let b = Progress::new(&format!("train {}", kind.name()), Some(epochs as u64), "epochs");
         // Seeds train `jobs` at a time: one run keeps barely more than one core busy (small
