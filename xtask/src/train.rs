@@ -1,14 +1,15 @@
 //! `cargo xtask train` and `cargo xtask eval`: learned planners on the synthetic world.
 
 use crate::sim::{Mode, simulate_to};
-use anyhow::{Context, Result, bail};
+use anyhow::{Context, Result};
 use clap::{Args, ValueEnum};
 use indicatif::{ProgressBar, ProgressStyle};
 use soe_eval::load_scenarios;
 use soe_models::data::LogData;
 use soe_models::planner::LearnedPlanner;
-use soe_models::{PlannerKind, TrainProfile, train};
-use soe_synth::{Split, SynthConfig, generate};
+use soe_models::{PlannerKind, train};
+use soe_pipeline::{run_dir, train_profile, world};
+use soe_synth::Split;
 use std::path::{Path, PathBuf};
 
 #[derive(Copy, Clone, Debug, ValueEnum)]
@@ -26,47 +27,6 @@ impl Learned {
             Learned::Plantf => PlannerKind::Plantf,
         }
     }
-}
-
-/// A profile's embedded training settings (`data/train/P.ron`), or the file `--train-config`
-/// names instead.
-pub fn train_profile(profile: &str, file: Option<&Path>) -> Result<TrainProfile> {
-    if let Some(f) = file {
-        return Ok(TrainProfile::read(f)?);
-    }
-    let text = match profile {
-        "tiny" => include_str!("../../data/train/tiny.ron"),
-        "default" => include_str!("../../data/train/default.ron"),
-        "paper" => include_str!("../../data/train/paper.ron"),
-        other => bail!("unknown profile '{other}' (tiny, default, paper)"),
-    };
-    Ok(TrainProfile::from_ron(text, &Path::new("data/train").join(format!("{profile}.ron")))?)
-}
-
-/// The folder of a training run under a profile root: keyed by its configuration (seed
-/// aside), so that a changed setting trains anew instead of resuming another run.
-pub fn run_dir(root: &Path, cfg: &soe_models::TrainConfig) -> Result<PathBuf> {
-    let mut keyed = cfg.clone();
-    keyed.seed = 0;
-    // The feature version too: a model trained on other features is another model.
-    let text =
-        format!("{}\nfeatures v{}", serde_json::to_string(&keyed)?, soe_features::FEATURE_VERSION);
-    let key = crate::pipeline::cache::key_of(text.as_bytes());
-    Ok(root
-        .join("train")
-        .join(format!("{}-{}", cfg.planner.name(), &key[..12]))
-        .join(format!("seed-{}", cfg.seed)))
-}
-
-/// The profile's generated world under `runs/P/data` (generated when missing).
-pub fn world(profile: &str, root: &Path) -> Result<PathBuf> {
-    let data = root.join("data");
-    if !data.join("manifest.json").is_file() {
-        let cfg = SynthConfig::profile(profile)?;
-        generate(&cfg, &data)
-            .with_context(|| format!("generating the {profile} world into {}", data.display()))?;
-    }
-    Ok(data)
 }
 
 #[derive(Args, Debug)]

@@ -96,6 +96,37 @@ fn kill_when(out: &Path, ready: &dyn Fn() -> bool) {
     panic!("pipeline did not reach the kill point");
 }
 
+/// The text of the first element carrying `data-cell="key"` on the report's page.
+fn page_cell<'a>(html: &'a str, key: &str) -> &'a str {
+    let pat = format!("data-cell=\"{}\">", soe_report::page::esc(key));
+    let start = html.find(&pat).unwrap_or_else(|| panic!("no cell {key}")) + pat.len();
+    let end = start + html[start..].find('<').unwrap();
+    &html[start..end]
+}
+
+/// The report of a pipeline run reads the results.json that run wrote, through the one schema
+/// type (soe-results): every Table-1 cell, lambda and each pair's theta on the page are that
+/// file's numbers, and scores.csv reads back into the same row type it was written from.
+fn report_shows_what_the_run_wrote(root: &Path) {
+    let r = soe_results::Results::read(&root.join("results.json")).unwrap();
+    let html = std::fs::read_to_string(root.join("report/index.html")).unwrap();
+    let pct = soe_report::page::pct;
+    for (name, p) in &r.planners {
+        for row in &p.table {
+            for (k, v) in &row.scores {
+                assert_eq!(page_cell(&html, &format!("t1/{name}/{}/{k}", row.kind)), pct(*v));
+            }
+        }
+        assert_eq!(page_cell(&html, &format!("lambda/{name}")), pct(p.stats.lambda));
+        for q in &p.stats.pairs {
+            let key = format!("theta/{name}/{}/{}", q.a, q.b);
+            assert_eq!(page_cell(&html, &key), format!("{:+.1}", q.theta * 100.0), "{key}");
+        }
+    }
+    let rows = soe_results::read_scores(&root.join("scores.csv")).unwrap();
+    assert!(!rows.is_empty() && rows.iter().all(|x| (0.0..=1.0).contains(&x.score)));
+}
+
 #[test]
 fn tiny_pipeline_resumes_after_sigkill_and_shards_merge_to_the_same_bytes() {
     // 1. Uninterrupted.
@@ -120,6 +151,7 @@ fn tiny_pipeline_resumes_after_sigkill_and_shards_merge_to_the_same_bytes() {
     }
     assert_eq!(r["baselines"].as_array().unwrap().len(), 3);
     assert!(text.contains("Table 1") && text.contains("lambda = "));
+    report_shows_what_the_run_wrote(&full.join("tiny"));
 
     // 1b. One thread, one job: the same checkpoints and results, byte for byte.
     let one = fresh("one-thread");

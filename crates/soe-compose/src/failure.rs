@@ -22,10 +22,13 @@ pub struct FailureRow {
     /// Of those, failed by SoE.
     pub soe_fails: usize,
     /// Mean score of a, b and SoE on the set (NaN for an empty set).
+    #[serde(deserialize_with = "crate::nan::or_null")]
     pub mean_a: f64,
     /// Mean score of b.
+    #[serde(deserialize_with = "crate::nan::or_null")]
     pub mean_b: f64,
     /// Mean score of SoE.
+    #[serde(deserialize_with = "crate::nan::or_null")]
     pub mean_soe: f64,
     /// The scenario ids.
     pub ids: Vec<String>,

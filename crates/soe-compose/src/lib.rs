@@ -13,6 +13,7 @@
 
 pub mod failure;
 pub mod matrix;
+pub mod nan;
 pub mod planner;
 pub mod rng;
 pub mod schedule;

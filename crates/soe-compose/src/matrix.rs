@@ -78,6 +78,7 @@ pub struct PairedTest {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct MatrixStats {
     /// lambda.
+    #[serde(deserialize_with = "crate::nan::or_null")]
     pub lambda: f64,
     /// Its bootstrap interval (per-scenario scores only).
     pub lambda_ci: Option<Interval>,

@@ -15,6 +15,7 @@ pub struct SelectionTransfer {
     pub theta_heldout: Vec<f64>,
     /// Spearman's rank correlation of the two (average ranks for ties; NaN when either side
     /// is constant).
+    #[serde(deserialize_with = "crate::nan::or_null")]
     pub spearman: f64,
     /// The chosen pair (best on the selection split).
     pub chosen: (usize, usize),

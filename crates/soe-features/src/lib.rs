@@ -14,10 +14,10 @@ pub mod scene;
 pub mod vector;
 
 pub use frame::EgoFrame;
-pub use raster::{RasterConfig, RasterFeatures, build_raster};
+pub use raster::{RasterConfig, RasterFeatures, build_raster, build_raster_for};
 pub use sample::{SampleConfig, TrainingSample, samples_from_scenario};
 pub use scene::SceneView;
-pub use vector::{VectorConfig, VectorFeatures, build_vector};
+pub use vector::{VectorConfig, VectorFeatures, build_vector, build_vector_for};
 
 /// Version of what the builders compute for a given configuration: raised whenever the
 /// features or targets of an unchanged config change (2: anti-aliased raster, Hermite

@@ -176,9 +176,21 @@ impl Canvas<'_> {
     }
 }
 
-/// Builds the raster of `scene` now.
+/// [`build_raster_for`] a scene cut from a scenario log: its ego is the vehicle the log was
+/// recorded with (`Scenario::ego_vehicle_parameters`, the Pacifica). A planner in the
+/// simulator passes `PlannerInput::vehicle` to [`build_raster_for`] instead.
 pub fn build_raster(
     scene: &SceneView<'_>,
+    cfg: &RasterConfig,
+) -> Result<RasterFeatures, FeatureError> {
+    let recorded_ego = VehicleParameters::pacifica();
+    build_raster_for(scene, &recorded_ego, cfg)
+}
+
+/// Builds the raster of `scene` now, the ego box drawn as `vehicle`.
+pub fn build_raster_for(
+    scene: &SceneView<'_>,
+    vehicle: &VehicleParameters,
     cfg: &RasterConfig,
 ) -> Result<RasterFeatures, FeatureError> {
     let ego = scene.current().ok_or(FeatureError::NoEgo)?;
@@ -197,8 +209,7 @@ pub fn build_raster(
     let here = ego.pose.transform_point(Point::new(cfg.ahead_m, 0.0));
     // Ego box.
     {
-        let veh = VehicleParameters::pacifica();
-        let fp = to_local(&veh.footprint(ego.pose));
+        let fp = to_local(&vehicle.footprint(ego.pose));
         canvas.of(&mut data, 0).fill(&fp, 1.0);
     }
     // Agents now and in the past.
@@ -318,6 +329,24 @@ mod tests {
         // The past frame (0.5 s ago) has the left-lane vehicle 5.5 m further back (11 m/s).
         let row_past = (c as f64 - (dx - 5.5) / 0.5).floor() as usize;
         assert_eq!(at(&r, BASE_CHANNELS, c - 7, row_past), 1.0);
+    }
+
+    #[test]
+    fn the_ego_box_is_the_configured_vehicle() {
+        let s = builder::straight_road_scenario();
+        let map = MapIndex::new(&s.map);
+        let obs = LogObservations::new(&s);
+        let scene = obs.scene(&s, &map, s.t0_index, 20);
+        let cfg =
+            RasterConfig { size_px: 96, m_per_px: 0.5, history_frames: 0, ..Default::default() };
+        let p = VehicleParameters::pacifica();
+        let long = VehicleParameters { front_length: 10.0, length: 10.0 + p.rear_length, ..p };
+        let a = build_raster(&scene, &cfg).unwrap();
+        let b = build_raster_for(&scene, &long, &cfg).unwrap();
+        // 10 m ahead of the rear axle is 20 px up: inside the long box, outside the Pacifica.
+        let c = 48;
+        assert_eq!((at(&a, 0, c, c - 16), at(&b, 0, c, c - 16)), (0.0, 1.0));
+        assert_eq!(at(&b, 0, c, c - 22), 0.0);
     }
 
     #[test]

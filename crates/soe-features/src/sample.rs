@@ -178,9 +178,21 @@ pub fn recovery_target(
     Ok(out)
 }
 
-/// Perturbs the current ego state of `scene` in place; returns false (and leaves it) when the
-/// perturbed box would overlap an agent now (PlanTF checks the nearest 10 agents).
+/// [`perturb_vehicle`] for a scene cut from a scenario log, whose ego is the vehicle the log
+/// was recorded with (`Scenario::ego_vehicle_parameters`: the Pacifica).
 pub fn perturb(scene: &mut SceneView<'_>, bounds: &[f64; 5], rng: &mut SampleRng) -> bool {
+    let recorded_ego = VehicleParameters::pacifica();
+    perturb_vehicle(scene, &recorded_ego, bounds, rng)
+}
+
+/// Perturbs the current ego state of `scene`, a `vehicle`, in place; returns false (and leaves
+/// it) when the perturbed box would overlap an agent now (PlanTF checks the nearest 10 agents).
+pub fn perturb_vehicle(
+    scene: &mut SceneView<'_>,
+    vehicle: &VehicleParameters,
+    bounds: &[f64; 5],
+    rng: &mut SampleRng,
+) -> bool {
     let Some(cur) = scene.ego.last().copied() else { return false };
     let frame = EgoFrame::new(cur.pose);
     let local = Point::new(rng.sym(bounds[0]), rng.sym(bounds[1]));
@@ -193,8 +205,7 @@ pub fn perturb(scene: &mut SceneView<'_>, bounds: &[f64; 5], rng: &mut SampleRng
     );
     e.vx = (cur.vx + rng.sym(bounds[3])).max(0.0);
     e.ax = cur.ax + rng.sym(bounds[4]);
-    let veh = VehicleParameters::pacifica();
-    let Some(ego_box) = ConvexShape::hull(&veh.footprint(e.pose)) else { return false };
+    let Some(ego_box) = ConvexShape::hull(&vehicle.footprint(e.pose)) else { return false };
     let mut near: Vec<_> = scene.current_agents().iter().collect();
     near.sort_by(|a, b| {
         frame.point(a.pose.point()).length().total_cmp(&frame.point(b.pose.point()).length())
@@ -228,11 +239,13 @@ where
     let obs = LogObservations::new(scenario);
     let n = scenario.ego.len();
     let mut out = Vec::new();
+    // The log's ego is the vehicle it was recorded with, whatever the features draw.
+    let recorded_ego = scenario.ego_vehicle_parameters();
     let mut k = cfg.history.min(scenario.t0_index);
     while k + cfg.future_steps < n {
         let mut scene = obs.scene(scenario, map, k, cfg.history);
-        let perturbed =
-            rng.unit() < cfg.perturb_probability && perturb(&mut scene, &cfg.perturb_bounds, rng);
+        let perturbed = rng.unit() < cfg.perturb_probability
+            && perturb_vehicle(&mut scene, &recorded_ego, &cfg.perturb_bounds, rng);
         let now = *scene.current().ok_or(FeatureError::NoEgo)?;
         let target = recovery_target(scenario, k, &now, cfg.future_steps, cfg.recovery_steps)?;
         let features = build(&scene)?;

@@ -122,9 +122,22 @@ struct RowState {
     l: f64,
 }
 
-/// Builds the vector features of `scene` now.
+/// [`build_vector_for`] a scene cut from a scenario log: its ego is the vehicle the log was
+/// recorded with (`Scenario::ego_vehicle_parameters`, the Pacifica). A planner in the
+/// simulator passes `PlannerInput::vehicle` to [`build_vector_for`] instead.
 pub fn build_vector(
     scene: &SceneView<'_>,
+    cfg: &VectorConfig,
+) -> Result<VectorFeatures, FeatureError> {
+    let recorded_ego = VehicleParameters::pacifica();
+    build_vector_for(scene, &recorded_ego, cfg)
+}
+
+/// Builds the vector features of `scene` now, the ego row (box centre, size, steering from
+/// the wheel base) that of `vehicle`.
+pub fn build_vector_for(
+    scene: &SceneView<'_>,
+    vehicle: &VehicleParameters,
     cfg: &VectorConfig,
 ) -> Result<VectorFeatures, FeatureError> {
     let ego = *scene.current().ok_or(FeatureError::NoEgo)?;
@@ -132,7 +145,7 @@ pub fn build_vector(
         return Err(FeatureError::NonFinite("ego state"));
     }
     let frame = EgoFrame::new(ego.pose);
-    let veh = VehicleParameters::pacifica();
+    let veh = *vehicle;
     let ego_center = veh.center_pose(ego.pose).point();
     let (a_rows, t) = (1 + cfg.max_agents, cfg.history_steps);
     let mut f = VectorFeatures {

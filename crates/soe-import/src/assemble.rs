@@ -30,7 +30,10 @@ pub(crate) struct RawLog {
     pub lights: Vec<TrafficLightSeries>,
 }
 
-/// The ego vehicle all soe scenarios simulate (nuPlan's Pacifica).
+/// The vehicle an imported expert is taken to be (nuPlan's Pacifica): the scenario format has
+/// no field for it, so every scenario's recorded ego is this one
+/// (`Scenario::ego_vehicle_parameters`). The importers pass it explicitly to the
+/// centre-to-rear-axle conversion, which takes any vehicle.
 pub const EGO: VehicleParameters = VehicleParameters::pacifica();
 
 /// Central differences (one-sided at the ends) of a series against time, per second.
@@ -57,18 +60,19 @@ pub(crate) fn velocities(p: &[Point], t_us: &[i64]) -> Vec<Point> {
         .collect()
 }
 
-/// Rear-axle poses and map-frame velocities of an ego recorded at its box centre: the axle
-/// is `rear_axle_to_center` behind the centre along the heading, and its velocity is the
-/// centre velocity less `omega x d` (the yaw rate's lateral part at the centre).
+/// Rear-axle poses and map-frame velocities of an ego `vehicle` recorded at its box centre:
+/// the axle is `rear_axle_to_center` behind the centre along the heading, and its velocity is
+/// the centre velocity less `omega x d` (the yaw rate's lateral part at the centre).
 pub(crate) fn ego_from_centre(
     centre: &[Pose],
     vel: &[Point],
     t_us: &[i64],
+    vehicle: &VehicleParameters,
 ) -> (Vec<Pose>, Vec<Point>) {
-    let d = EGO.rear_axle_to_center();
+    let d = vehicle.rear_axle_to_center();
     let h = unwrap_angles(&centre.iter().map(|p| p.heading).collect::<Vec<_>>());
     let w = derivative(&h, t_us);
-    let poses = centre.iter().map(|c| EGO.rear_axle_pose(*c)).collect();
+    let poses = centre.iter().map(|c| vehicle.rear_axle_pose(*c)).collect();
     let v = vel
         .iter()
         .zip(h.iter().zip(&w))
@@ -135,10 +139,10 @@ fn lane_at(map: &MapIndex, pose: Pose, current: Option<usize>) -> Option<usize> 
 
 /// The expert's route: the lanes its box centre visits from t0 on, extended along the
 /// best-aligned successors for [`ROUTE_EXTENSION_M`].
-fn expert_route(map: &MapIndex, ego: &[EgoState]) -> Route {
+fn expert_route(map: &MapIndex, ego: &[EgoState], vehicle: &VehicleParameters) -> Route {
     let mut lanes: Vec<usize> = Vec::new();
     for e in ego {
-        if let Some(l) = lane_at(map, EGO.center_pose(e.pose), lanes.last().copied())
+        if let Some(l) = lane_at(map, vehicle.center_pose(e.pose), lanes.last().copied())
             && lanes.last() != Some(&l)
         {
             lanes.push(l);
@@ -218,7 +222,7 @@ pub(crate) fn assemble(
     };
     invalid(soe_scenario::validate_scenario(&scenario))?;
     let index = MapIndex::new(&scenario.map);
-    let route = expert_route(&index, &scenario.ego[t0_index..]);
+    let route = expert_route(&index, &scenario.ego[t0_index..], &scenario.ego_vehicle_parameters());
     if route.roadblocks.is_empty() {
         return Err(ImportError::content(file, "ego", "the expert is never on a lane of the map"));
     }

@@ -376,7 +376,7 @@ pub fn import_av2_motion(parquet: &Path, map_json: &Path) -> Result<Scenario, Im
         velocity.push(Point::new(r.vx, r.vy));
     }
     let timestamps_us: Vec<i64> = (0..n as i64).map(|k| k * LOG_INTERVAL_US).collect();
-    let (ego, ego_velocity) = ego_from_centre(&centre, &velocity, &timestamps_us);
+    let (ego, ego_velocity) = ego_from_centre(&centre, &velocity, &timestamps_us, &crate::EGO);
     let mut agents = Vec::new();
     for (tid, (kind, states)) in tracks {
         let Some((agent_type, length, width, height)) = default_size(&kind) else {

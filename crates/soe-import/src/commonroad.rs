@@ -276,7 +276,7 @@ pub fn import_commonroad(file: &Path) -> Result<Scenario, ImportError> {
     let timestamps_us: Vec<i64> = (0..steps).map(|k| k * LOG_INTERVAL_US).collect();
     let centre: Vec<Pose> = grids[ego_i].iter().flatten().map(|s| s.0).collect();
     let vel: Vec<Point> = grids[ego_i].iter().flatten().map(|s| s.0.direction() * s.1).collect();
-    let (ego, ego_velocity) = ego_from_centre(&centre, &vel, &timestamps_us);
+    let (ego, ego_velocity) = ego_from_centre(&centre, &vel, &timestamps_us, &crate::EGO);
     let mut agents = Vec::new();
     for (i, ((_, o), g)) in obstacles.iter().zip(&grids).enumerate() {
         if i == ego_i {

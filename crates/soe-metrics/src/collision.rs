@@ -13,8 +13,6 @@ use serde::{Deserialize, Serialize};
 use soe_scenario::shapes::ConvexShape;
 use soe_scenario::{AgentType, EgoState, ObservedAgent, Point, Pose, VehicleParameters};
 
-const EGO: VehicleParameters = VehicleParameters::pacifica();
-
 /// The collision types of interest (`CollisionType`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "SCREAMING_SNAKE_CASE")]
@@ -209,6 +207,7 @@ pub fn collision_energy(ego: &EgoState, a: &ObservedAgent, cfg: &CollisionConfig
 
 fn collision_type(
     ego: &EgoState,
+    vehicle: &VehicleParameters,
     a: &ObservedAgent,
     a_box: &ConvexShape,
     cfg: &CollisionConfig,
@@ -222,17 +221,18 @@ fn collision_type(
     if relative_angle(ego.pose, a.pose.point()) > cfg.behind_angle_deg.to_radians() {
         return CollisionType::ActiveRear;
     }
-    let k = EGO.footprint(ego.pose);
+    let k = vehicle.footprint(ego.pose);
     if a_box.intersects_segment(k[0], k[3]) {
         return CollisionType::ActiveFront;
     }
     CollisionType::ActiveLateral
 }
 
-/// `no_ego_at_fault_collisions` over a history: ego states (rear axle), the observed agents
-/// per sample and the in-lane flag per sample.
+/// `no_ego_at_fault_collisions` over a history: ego states (rear axle) of `vehicle` (the
+/// SimLog's), the observed agents per sample and the in-lane flag per sample.
 pub fn no_ego_at_fault_collisions<A: AsRef<[ObservedAgent]>>(
     ego: &[EgoState],
+    vehicle: &VehicleParameters,
     agents: &[A],
     in_lane: &[bool],
     cfg: &CollisionConfig,
@@ -240,9 +240,9 @@ pub fn no_ego_at_fault_collisions<A: AsRef<[ObservedAgent]>>(
     let mut collided: Vec<u32> = Vec::new();
     let mut collisions = Vec::new();
     let mut at_fault_at = vec![false; ego.len()];
-    let (el, ew) = (EGO.length, EGO.width);
+    let (el, ew) = (vehicle.length, vehicle.width);
     for (i, (e, obs)) in ego.iter().zip(agents).enumerate() {
-        let centre = EGO.center_pose(e.pose);
+        let centre = vehicle.center_pose(e.pose);
         let mut ego_box: Option<ConvexShape> = None;
         for a in obs.as_ref() {
             if collided.contains(&a.track_id)
@@ -264,7 +264,7 @@ pub fn no_ego_at_fault_collisions<A: AsRef<[ObservedAgent]>>(
                 continue;
             }
             collided.push(a.track_id);
-            let ct = collision_type(e, a, &ab, cfg);
+            let ct = collision_type(e, vehicle, a, &ab, cfg);
             let lane_ok = in_lane.get(i).copied().unwrap_or(false);
             let at_fault = matches!(ct, CollisionType::ActiveFront | CollisionType::StoppedTrack)
                 || (ct == CollisionType::ActiveLateral && !lane_ok);

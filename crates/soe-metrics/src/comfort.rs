@@ -14,8 +14,6 @@ use crate::savgol::{approximate_derivatives, phase_unwrap, round_all, savgol_fil
 use crate::stats::{Statistic, series_statistics};
 use serde::{Deserialize, Serialize};
 use soe_scenario::{EgoState, VehicleParameters};
-
-const EGO: VehicleParameters = VehicleParameters::pacifica();
 const DECIMALS: i32 = 8;
 
 /// Which acceleration signal (`acceleration_coordinate` in the devkit).
@@ -34,19 +32,24 @@ pub fn times_s(ego: &[EgoState]) -> Vec<f64> {
     ego.iter().map(|e| e.timestamp_us as f64 / 1e6).collect()
 }
 
-fn raw_acceleration(ego: &[EgoState], c: AccelCoordinate) -> Vec<f64> {
+fn raw_acceleration(ego: &[EgoState], vehicle: &VehicleParameters, c: AccelCoordinate) -> Vec<f64> {
     ego.iter()
         .map(|e| match c {
-            AccelCoordinate::Lon => EGO.center_acceleration(e).0,
-            AccelCoordinate::Lat => EGO.center_acceleration(e).1,
+            AccelCoordinate::Lon => vehicle.center_acceleration(e).0,
+            AccelCoordinate::Lat => vehicle.center_acceleration(e).1,
             AccelCoordinate::Magnitude => e.ax.hypot(e.ay),
         })
         .collect()
 }
 
-/// `extract_ego_acceleration`: SG(min(8, n), 2) smoothing, rounded to 8 decimals.
-pub fn extract_acceleration(ego: &[EgoState], c: AccelCoordinate) -> Result<Vec<f64>, MetricError> {
-    let a = raw_acceleration(ego, c);
+/// `extract_ego_acceleration` of the box centre of `vehicle`: SG(min(8, n), 2) smoothing,
+/// rounded to 8 decimals.
+pub fn extract_acceleration(
+    ego: &[EgoState],
+    vehicle: &VehicleParameters,
+    c: AccelCoordinate,
+) -> Result<Vec<f64>, MetricError> {
+    let a = raw_acceleration(ego, vehicle, c);
     let mut s = savgol_filter(&a, 8.min(a.len()), 2, 0, 1.0)?;
     round_all(&mut s, DECIMALS);
     Ok(s)
@@ -54,8 +57,12 @@ pub fn extract_acceleration(ego: &[EgoState], c: AccelCoordinate) -> Result<Vec<
 
 /// `extract_ego_jerk`: the SG(min(15, n), 2) first derivative of the smoothed acceleration,
 /// with the mean time step as delta, rounded to 8 decimals.
-pub fn extract_jerk(ego: &[EgoState], c: AccelCoordinate) -> Result<Vec<f64>, MetricError> {
-    let a = extract_acceleration(ego, c)?;
+pub fn extract_jerk(
+    ego: &[EgoState],
+    vehicle: &VehicleParameters,
+    c: AccelCoordinate,
+) -> Result<Vec<f64>, MetricError> {
+    let a = extract_acceleration(ego, vehicle, c)?;
     let t = times_s(ego);
     let mut j = approximate_derivatives(&a, &t, 15.min(a.len()), 2, 1)?;
     round_all(&mut j, DECIMALS);
@@ -152,21 +159,25 @@ impl ComfortResult {
     }
 }
 
-/// `ego_is_comfortable` over ego states (rear-axle states with time stamps).
+/// `ego_is_comfortable` over ego states (rear-axle states with time stamps) of `vehicle`
+/// (the SimLog's; the accelerations are its box centre's).
 pub fn ego_is_comfortable(
     ego: &[EgoState],
+    vehicle: &VehicleParameters,
     cfg: &ComfortConfig,
 ) -> Result<ComfortResult, MetricError> {
-    let jerk = BoundedSeries::new(extract_jerk(ego, AccelCoordinate::Magnitude)?, Some(cfg.jerk));
+    let jerk =
+        BoundedSeries::new(extract_jerk(ego, vehicle, AccelCoordinate::Magnitude)?, Some(cfg.jerk));
     let lat_acceleration = BoundedSeries::new(
-        extract_acceleration(ego, AccelCoordinate::Lat)?,
+        extract_acceleration(ego, vehicle, AccelCoordinate::Lat)?,
         Some(cfg.lat_acceleration),
     );
     let lon_acceleration = BoundedSeries::new(
-        extract_acceleration(ego, AccelCoordinate::Lon)?,
+        extract_acceleration(ego, vehicle, AccelCoordinate::Lon)?,
         Some(cfg.lon_acceleration),
     );
-    let lon_jerk = BoundedSeries::new(extract_jerk(ego, AccelCoordinate::Lon)?, Some(cfg.lon_jerk));
+    let lon_jerk =
+        BoundedSeries::new(extract_jerk(ego, vehicle, AccelCoordinate::Lon)?, Some(cfg.lon_jerk));
     let yaw_acceleration =
         BoundedSeries::new(extract_yaw_derivative(ego, 2, 3)?, Some(cfg.yaw_acceleration));
     let yaw_rate = BoundedSeries::new(extract_yaw_derivative(ego, 1, 2)?, Some(cfg.yaw_rate));
@@ -219,7 +230,12 @@ mod tests {
 
     #[test]
     fn constant_acceleration_is_comfortable() {
-        let r = ego_is_comfortable(&straight(149, 5.0, 1.0), &ComfortConfig::nuplan()).unwrap();
+        let r = ego_is_comfortable(
+            &straight(149, 5.0, 1.0),
+            &VehicleParameters::pacifica(),
+            &ComfortConfig::nuplan(),
+        )
+        .unwrap();
         assert!(r.comfortable, "{:?}", r.failed);
         assert!(r.lon_acceleration.values.iter().all(|v| (v - 1.0).abs() < 1e-8));
         assert!(r.jerk.values.iter().all(|v| v.abs() < 1e-6));
@@ -227,7 +243,12 @@ mod tests {
 
     #[test]
     fn hard_braking_fails_lon_acceleration_only() {
-        let r = ego_is_comfortable(&straight(149, 15.0, -5.0), &ComfortConfig::nuplan()).unwrap();
+        let r = ego_is_comfortable(
+            &straight(149, 15.0, -5.0),
+            &VehicleParameters::pacifica(),
+            &ComfortConfig::nuplan(),
+        )
+        .unwrap();
         assert_eq!(r.failed, vec![ComfortCheck::LonAcceleration]);
     }
 
@@ -240,7 +261,8 @@ mod tests {
         for (k, s) in e.iter_mut().enumerate() {
             s.ax = if k < 70 { -3.5 } else { 1.5 };
         }
-        let r = ego_is_comfortable(&e, &ComfortConfig::nuplan()).unwrap();
+        let r = ego_is_comfortable(&e, &VehicleParameters::pacifica(), &ComfortConfig::nuplan())
+            .unwrap();
         assert_eq!(r.failed, vec![ComfortCheck::LonJerk]);
         let (k, m) = r
             .lon_jerk
@@ -258,6 +280,13 @@ mod tests {
 
     #[test]
     fn too_short_to_score() {
-        assert!(ego_is_comfortable(&straight(3, 5.0, 0.0), &ComfortConfig::nuplan()).is_err());
+        assert!(
+            ego_is_comfortable(
+                &straight(3, 5.0, 0.0),
+                &VehicleParameters::pacifica(),
+                &ComfortConfig::nuplan()
+            )
+            .is_err()
+        );
     }
 }

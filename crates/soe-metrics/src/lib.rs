@@ -38,7 +38,7 @@ pub use compliance::{
 pub use config::{MetricConfig, OpenLoopConfig};
 pub use error::MetricError;
 pub use mapq::MapQuery;
-pub use openloop::{OpenLoopScore, open_loop_score, open_loop_score_with};
+pub use openloop::{OpenLoopScore, OpenLoopVehicles, open_loop_score, open_loop_score_with};
 pub use progress::{ProgressResult, ego_progress_along_expert_route};
 pub use score::{
     FailureFlags, GroupSummary, ScenarioScore, ScoreDetails, ScoreRow, Summary, score_batch,

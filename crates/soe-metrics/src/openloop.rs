@@ -20,8 +20,6 @@ use soe_scenario::{
     LOG_INTERVAL_US, Pose, Scenario, SimLog, Trajectory, VehicleParameters, wrap_angle,
 };
 
-const EGO: VehicleParameters = VehicleParameters::pacifica();
-
 /// One expert state of the 1 Hz comparison list: time and rear-axle pose.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct ExpertPoint {
@@ -120,11 +118,22 @@ pub fn heading_errors(ego: &[Pose], expert: &[Pose]) -> Vec<f64> {
     ego.iter().zip(expert).map(|(a, b)| wrap_angle(a.heading - b.heading).abs()).collect()
 }
 
+/// Which vehicle's box centres the open-loop errors compare.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct OpenLoopVehicles {
+    /// The planned ego's (the SimLog's vehicle).
+    pub planned: VehicleParameters,
+    /// The expert's (the vehicle its log was recorded with).
+    pub expert: VehicleParameters,
+}
+
 /// The per-frame errors of `PlannerExpertAverageL2ErrorStatistics.compute`: frame j, planned
-/// `trajectory`, is compared with the expert list entries j+1 ..= j+max(H).
+/// `trajectory`, is compared with the expert list entries j+1 ..= j+max(H), each rear-axle
+/// pose moved to its own vehicle's box centre.
 pub fn open_loop_errors(
     frames: &[(usize, &Trajectory)],
     expert: &[ExpertPoint],
+    vehicles: &OpenLoopVehicles,
     cfg: &OpenLoopConfig,
 ) -> OpenLoopErrors {
     let nh = cfg.comparison_horizon.len();
@@ -161,9 +170,10 @@ pub fn open_loop_errors(
         } else {
             poses[(j + 1).min(poses.len())..(future + 1).min(poses.len())].to_vec()
         };
-        let centre = |p: &Pose| EGO.center_pose(*p);
-        let planned: Vec<Pose> = planned.iter().skip(1).map(centre).collect();
-        let expert_traj: Vec<Pose> = expert_traj.iter().map(centre).collect();
+        let planned: Vec<Pose> =
+            planned.iter().skip(1).map(|p| vehicles.planned.center_pose(*p)).collect();
+        let expert_traj: Vec<Pose> =
+            expert_traj.iter().map(|p| vehicles.expert.center_pose(*p)).collect();
         let de = traj_errors(&planned, &expert_traj, 0.0);
         let he = heading_errors(&planned, &expert_traj);
         if de.is_empty() {
@@ -327,7 +337,8 @@ pub fn frame_stride(cfg: &OpenLoopConfig) -> usize {
     ((1_000_000 / LOG_INTERVAL_US) as usize / cfg.comparison_frequency.max(1)).max(1)
 }
 
-/// The open-loop score of a SimLog against its scenario's expert log.
+/// The open-loop score of a SimLog against its scenario's expert log: the planned poses are
+/// the SimLog's vehicle's, the expert's the scenario's recorded vehicle's.
 pub fn open_loop_score(log: &SimLog, scenario: &Scenario) -> OpenLoopScore {
     open_loop_score_with(log, scenario, &OpenLoopConfig::nuplan())
 }
@@ -352,7 +363,9 @@ pub fn open_loop_score_with(
             None => missing += 1,
         }
     }
-    let errors = open_loop_errors(&frames, &expert, cfg);
+    let vehicles =
+        OpenLoopVehicles { planned: log.vehicle, expert: scenario.ego_vehicle_parameters() };
+    let errors = open_loop_errors(&frames, &expert, &vehicles, cfg);
     let mut s = open_loop_from_errors(&log.scenario_id, &errors, cfg);
     s.frames_without_trajectory = missing;
     s
@@ -363,12 +376,13 @@ pub fn open_loop_score_with(
 pub fn ego_expert_l2_error(
     ego: &[soe_scenario::EgoState],
     expert: &[soe_scenario::EgoState],
+    vehicles: &OpenLoopVehicles,
     heading_weight: f64,
 ) -> Vec<f64> {
-    let c = |v: &[soe_scenario::EgoState]| {
-        v.iter().map(|e| EGO.center_pose(e.pose)).collect::<Vec<_>>()
+    let c = |v: &[soe_scenario::EgoState], veh: &VehicleParameters| {
+        v.iter().map(|e| veh.center_pose(e.pose)).collect::<Vec<_>>()
     };
-    traj_errors(&c(ego), &c(expert), heading_weight)
+    traj_errors(&c(ego, &vehicles.planned), &c(expert, &vehicles.expert), heading_weight)
 }
 
 #[cfg(test)]

@@ -20,12 +20,8 @@ use crate::route::{corner_lanes, corners_route, find_lane_changes, get_route, in
 use crate::ttc::{TtcContext, time_to_collision};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
-use soe_scenario::{
-    AgentMode, EgoState, Layer, MapIndex, Point, Scenario, ScenarioType, SimLog, VehicleParameters,
-};
+use soe_scenario::{AgentMode, EgoState, Layer, MapIndex, Point, Scenario, ScenarioType, SimLog};
 use std::collections::BTreeMap;
-
-const EGO: VehicleParameters = VehicleParameters::pacifica();
 
 /// Why a scenario scored what it did.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
@@ -194,7 +190,8 @@ pub fn score_scenario_with(
     if ego.is_empty() {
         return ScenarioScore::failed(log, "no samples to score".into());
     }
-    let comfort = match ego_is_comfortable(&ego, &cfg.comfort) {
+    let vehicle = &log.vehicle;
+    let comfort = match ego_is_comfortable(&ego, vehicle, &cfg.comfort) {
         Ok(c) => c,
         Err(e) => {
             return ScenarioScore::failed(
@@ -204,8 +201,8 @@ pub fn score_scenario_with(
         }
     };
     let mq = MapQuery::new(map);
-    let centres: Vec<Point> = ego.iter().map(|e| EGO.center_pose(e.pose).point()).collect();
-    let footprints: Vec<[Point; 4]> = ego.iter().map(|e| EGO.footprint(e.pose)).collect();
+    let centres: Vec<Point> = ego.iter().map(|e| vehicle.center_pose(e.pose).point()).collect();
+    let footprints: Vec<[Point; 4]> = ego.iter().map(|e| vehicle.footprint(e.pose)).collect();
     let timestamps: Vec<i64> = ego.iter().map(|e| e.timestamp_us).collect();
     let route = get_route(&mq, &centres, cfg.route_jitter_radius);
     let corners = corners_route(&mq, &footprints);
@@ -213,7 +210,7 @@ pub fn score_scenario_with(
     let in_lane = in_lane_flags(&lanes);
     let lane_changes = find_lane_changes(&mq, &timestamps, &lanes);
 
-    let col = no_ego_at_fault_collisions(&ego, &agents, &in_lane, &cfg.collision);
+    let col = no_ego_at_fault_collisions(&ego, vehicle, &agents, &in_lane, &cfg.collision);
     let mut collided_at: Vec<Vec<u32>> = vec![Vec::new(); ego.len()];
     for c in &col.collisions {
         collided_at[c.sample].push(c.track_id);
@@ -222,6 +219,7 @@ pub fn score_scenario_with(
         ego.iter().map(|e| mq.in_layer(Layer::Intersection, e.pose.point())).collect();
     let ttc = time_to_collision(
         &ego,
+        vehicle,
         &agents,
         &TtcContext {
             at_fault_at: &col.at_fault_at,
@@ -240,8 +238,11 @@ pub fn score_scenario_with(
         cfg.direction_violation_threshold,
         cfg.direction_time_horizon,
     );
+    // The expert's centres with the vehicle it was recorded with (nuPlan's
+    // `scenario.ego_vehicle_parameters`), the ego's with the one simulated.
+    let recorded = scenario.ego_vehicle_parameters();
     let expert_centres: Vec<Point> =
-        expert.iter().map(|e| EGO.center_pose(e.pose).point()).collect();
+        expert.iter().map(|e| recorded.center_pose(e.pose).point()).collect();
     let progress = ego_progress_along_expert_route(
         &mq,
         &centres,
@@ -492,5 +493,65 @@ impl From<&ScenarioScore> for ScoreRow {
             sim_failure_reason: s.flags.sim_failure_reason.clone().unwrap_or_default(),
             samples: s.samples,
         }
+    }
+}
+
+#[cfg(test)]
+#[allow(clippy::unwrap_used, clippy::expect_used)]
+mod tests {
+    use super::*;
+    use soe_scenario::{SIMLOG_FORMAT_VERSION, SimStep, VehicleParameters, builder};
+
+    /// The expert of `s` driven by `vehicle`: its states and the log's agents, as a SimLog.
+    fn expert_log(s: &Scenario, vehicle: VehicleParameters) -> SimLog {
+        let steps = (0..s.num_iterations() - 1)
+            .map(|i| SimStep {
+                iteration: i,
+                ego: s.ego[s.log_index(i)],
+                agents: s.observed_at(s.log_index(i)),
+                traffic_lights: vec![],
+                trajectory: None,
+                expert_index: None,
+            })
+            .collect();
+        SimLog {
+            format_version: SIMLOG_FORMAT_VERSION,
+            scenario_id: s.id.clone(),
+            scenario_type: s.scenario_type,
+            planner: "expert".into(),
+            mode: AgentMode::NonReactive,
+            vehicle,
+            steps,
+            failure: None,
+        }
+    }
+
+    /// The same states scored as another vehicle score differently: a box reaching the lead
+    /// 30 m ahead collides with it (at fault, front), one 10 m wide leaves the road. A metric
+    /// that measured a Pacifica whatever the log says would score all three alike.
+    #[test]
+    fn every_metric_measures_the_logs_vehicle() {
+        let s = builder::straight_road_scenario();
+        let map = MapIndex::new(&s.map);
+        let p = VehicleParameters::pacifica();
+        let long = VehicleParameters { front_length: 31.0, length: 31.0 + p.rear_length, ..p };
+        let wide = VehicleParameters { width: 10.0, ..p };
+        let score = |v| score_scenario(&expert_log(&s, v), &s, &map);
+        let (base, long, wide) = (score(p), score(long), score(wide));
+        assert!(!base.flags.sim_failed, "{base:?}");
+        assert_eq!(base.no_ego_at_fault_collisions, 1.0);
+        assert_eq!(base.drivable_area_compliance, 1.0);
+        assert_eq!(base.time_to_collision_within_bound, 1.0);
+        let d = long.details.as_ref().unwrap();
+        assert!(d.at_fault_collisions[2] > 0, "{d:?}");
+        assert!(
+            d.collisions
+                .iter()
+                .any(|c| c.track_id == 1 && c.collision_type == crate::CollisionType::ActiveFront)
+        );
+        assert_eq!(long.no_ego_at_fault_collisions, 0.0);
+        assert_eq!(long.time_to_collision_within_bound, 0.0);
+        assert_eq!(wide.drivable_area_compliance, 0.0);
+        assert!(wide.details.as_ref().unwrap().first_off_road_sample == Some(0));
     }
 }

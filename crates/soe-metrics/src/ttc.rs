@@ -15,8 +15,6 @@ use crate::stats::{StatType, Statistic, TimeSeries};
 use serde::{Deserialize, Serialize};
 use soe_scenario::{EgoState, ObservedAgent, Point, Pose, VehicleParameters};
 
-const EGO: VehicleParameters = VehicleParameters::pacifica();
-
 /// An oriented box for the separating-axis test.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Obb {
@@ -113,6 +111,7 @@ struct Track {
 
 fn ttc_at_sample(
     e: &EgoState,
+    vehicle: &VehicleParameters,
     tracks: &[Track],
     cfg: &TtcConfig,
     steps: &[f64],
@@ -121,7 +120,7 @@ fn ttc_at_sample(
 ) -> f64 {
     let speed = e.speed();
     let dt = cfg.time_step_size;
-    let centre = EGO.center_pose(e.pose);
+    let centre = vehicle.center_pose(e.pose);
     let ego_d = Point::new(centre.heading.cos() * speed * dt, centre.heading.sin() * speed * dt);
     let (h, k) = (cfg.time_horizon, cfg.time_horizon / dt);
     // `_get_relevant_tracks`: boxes stretched over the horizon, centred half way.
@@ -131,7 +130,7 @@ fn ttc_at_sample(
         hl: (2.0 * b.hl + (d.x * h / dt).hypot(d.y * h / dt)) / 2.0,
         hw: b.hw,
     };
-    let ego_box = Obb::new(centre, EGO.length, EGO.width);
+    let ego_box = Obb::new(centre, vehicle.length, vehicle.width);
     let ego_long = elongated(&ego_box, ego_d);
     relevant.clear();
     relevant.extend(
@@ -158,9 +157,10 @@ fn ttc_at_sample(
     f64::INFINITY
 }
 
-/// `time_to_collision_within_bound` over a history.
+/// `time_to_collision_within_bound` over a history of `vehicle` (the SimLog's).
 pub fn time_to_collision<A: AsRef<[ObservedAgent]>>(
     ego: &[EgoState],
+    vehicle: &VehicleParameters,
     agents: &[A],
     ctx: &TtcContext<'_>,
     cfg: &TtcConfig,
@@ -199,7 +199,7 @@ pub fn time_to_collision<A: AsRef<[ObservedAgent]>>(
             values.push(f64::INFINITY);
             continue;
         }
-        values.push(ttc_at_sample(e, &tracks, cfg, &steps, &mut relevant, &mut pos));
+        values.push(ttc_at_sample(e, vehicle, &tracks, cfg, &steps, &mut relevant, &mut pos));
     }
     let min = values.iter().copied().fold(f64::INFINITY, f64::min);
     let within_bound = values.iter().all(|&v| cfg.least_min_ttc < v);
@@ -241,7 +241,13 @@ mod tests {
                 in_intersection: &[in_intersection],
                 collided_at: &[vec![]],
             };
-            time_to_collision(&ego, &agents, &ctx, &TtcConfig::nuplan())
+            time_to_collision(
+                &ego,
+                &VehicleParameters::pacifica(),
+                &agents,
+                &ctx,
+                &TtcConfig::nuplan(),
+            )
         };
         assert_eq!(run(true, false).min, f64::INFINITY);
         let off_lane = run(false, false);
@@ -257,11 +263,28 @@ mod tests {
             collided_at: &[vec![]],
         };
         assert_eq!(
-            time_to_collision(&stopped, &agents, &ctx, &TtcConfig::nuplan()).min,
+            time_to_collision(
+                &stopped,
+                &VehicleParameters::pacifica(),
+                &agents,
+                &ctx,
+                &TtcConfig::nuplan()
+            )
+            .min,
             f64::INFINITY
         );
         let ctx = TtcContext { at_fault_at: &[true], ..ctx };
-        assert_eq!(time_to_collision(&ego, &agents, &ctx, &TtcConfig::nuplan()).min, 0.0);
+        assert_eq!(
+            time_to_collision(
+                &ego,
+                &VehicleParameters::pacifica(),
+                &agents,
+                &ctx,
+                &TtcConfig::nuplan()
+            )
+            .min,
+            0.0
+        );
     }
 
     proptest! {

@@ -26,14 +26,19 @@ use soe_metrics::comfort::{
 use soe_metrics::compliance::speed_limit_compliance;
 use soe_metrics::config::{Bounds, CollisionConfig, ComfortConfig, OpenLoopConfig, TtcConfig};
 use soe_metrics::openloop::{
-    ExpertPoint, OpenLoopMetric, ego_expert_l2_error, open_loop_errors, open_loop_from_errors,
+    ExpertPoint, OpenLoopMetric, OpenLoopVehicles, ego_expert_l2_error, open_loop_errors,
+    open_loop_from_errors,
 };
 use soe_metrics::stats::{StatType, Statistic, TimeSeries, series_statistics};
 use soe_metrics::ttc::{TtcContext, time_to_collision};
 use soe_scenario::{
-    AgentType, EgoState, ObservedAgent, Pose, Trajectory, TrajectoryPoint, wrap_angle,
+    AgentType, EgoState, ObservedAgent, Pose, Trajectory, TrajectoryPoint, VehicleParameters,
+    wrap_angle,
 };
 use std::path::{Path, PathBuf};
+
+/// The fixtures' ego: the devkit's tests build every state with `get_pacifica_parameters()`.
+const EGO: VehicleParameters = VehicleParameters::pacifica();
 
 fn fixtures_dir() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/nuplan-metric-fixtures")
@@ -299,7 +304,13 @@ fn asserted_types(case: &str) -> Vec<CollisionType> {
 fn collision_case(case: &str, h: &History, exp: &[Expected]) -> Status {
     let n = h.ego.len();
     let run = |in_lane: bool| {
-        no_ego_at_fault_collisions(&h.ego, &h.agents, &vec![in_lane; n], &CollisionConfig::nuplan())
+        no_ego_at_fault_collisions(
+            &h.ego,
+            &EGO,
+            &h.agents,
+            &vec![in_lane; n],
+            &CollisionConfig::nuplan(),
+        )
     };
     let types: Vec<CollisionType> = run(true).collisions.iter().map(|c| c.collision_type).collect();
     if types != asserted_types(case) {
@@ -345,8 +356,13 @@ fn ttc_case(j: &Value, h: &History, exp: &[Expected]) -> Status {
         for in_intersection in [true, false] {
             let lane = vec![in_lane; n];
             let inter = vec![in_intersection; n];
-            let col =
-                no_ego_at_fault_collisions(&h.ego, &h.agents, &lane, &CollisionConfig::nuplan());
+            let col = no_ego_at_fault_collisions(
+                &h.ego,
+                &EGO,
+                &h.agents,
+                &lane,
+                &CollisionConfig::nuplan(),
+            );
             let mut collided_at = vec![Vec::new(); n];
             for c in &col.collisions {
                 collided_at[c.sample].push(c.track_id);
@@ -357,7 +373,7 @@ fn ttc_case(j: &Value, h: &History, exp: &[Expected]) -> Status {
                 in_intersection: &inter,
                 collided_at: &collided_at,
             };
-            let r = time_to_collision(&h.ego, &h.agents, &ctx, &cfg);
+            let r = time_to_collision(&h.ego, &EGO, &h.agents, &ctx, &cfg);
             let ours = Ours { stats: r.statistics(), series: Some(r.time_series(&h.ego)) };
             if let Err(e) = compare(exp, &[ours]) {
                 return Status::Fail(format!(
@@ -383,7 +399,8 @@ fn open_loop_case(metric: &str, h: &History, exp: &[Expected]) -> Status {
     let last = h.ego.len() - 1;
     let future: Vec<ExpertPoint> = expert.iter().skip(last + 1).take(8).copied().collect();
     expert.extend(future);
-    let errors = open_loop_errors(&frames, &expert, &cfg);
+    let errors =
+        open_loop_errors(&frames, &expert, &OpenLoopVehicles { planned: EGO, expert: EGO }, &cfg);
     let s = open_loop_from_errors("fixture", &errors, &cfg);
     let pick = |m: &OpenLoopMetric| m.statistics();
     let stats = match metric {
@@ -436,22 +453,23 @@ fn run_case(path: &Path) -> (String, Status) {
     };
     let status = match metric.as_str() {
         "ego_acceleration" => {
-            bounded(extract_acceleration(&h.ego, AccelCoordinate::Magnitude), None)
+            bounded(extract_acceleration(&h.ego, &EGO, AccelCoordinate::Magnitude), None)
         }
-        "ego_jerk" => {
-            bounded(extract_jerk(&h.ego, AccelCoordinate::Magnitude), Some(Bounds::symmetric(7.0)))
-        }
+        "ego_jerk" => bounded(
+            extract_jerk(&h.ego, &EGO, AccelCoordinate::Magnitude),
+            Some(Bounds::symmetric(7.0)),
+        ),
         "ego_lat_acceleration" => bounded(
-            extract_acceleration(&h.ego, AccelCoordinate::Lat),
+            extract_acceleration(&h.ego, &EGO, AccelCoordinate::Lat),
             Some(Bounds::symmetric(10.0)),
         ),
-        "ego_lat_jerk" => bounded(extract_jerk(&h.ego, AccelCoordinate::Lat), None),
+        "ego_lat_jerk" => bounded(extract_jerk(&h.ego, &EGO, AccelCoordinate::Lat), None),
         "ego_lon_acceleration" => bounded(
-            extract_acceleration(&h.ego, AccelCoordinate::Lon),
+            extract_acceleration(&h.ego, &EGO, AccelCoordinate::Lon),
             Some(Bounds { lo: 0.0, hi: 10.0 }),
         ),
         "ego_lon_jerk" => {
-            bounded(extract_jerk(&h.ego, AccelCoordinate::Lon), Some(Bounds::symmetric(8.0)))
+            bounded(extract_jerk(&h.ego, &EGO, AccelCoordinate::Lon), Some(Bounds::symmetric(8.0)))
         }
         "ego_yaw_rate" => {
             bounded(extract_yaw_derivative(&h.ego, 1, 2), Some(Bounds::symmetric(5.0)))
@@ -468,7 +486,12 @@ fn run_case(path: &Path) -> (String, Status) {
         ),
         "ego_expert_l2_error" | "ego_expert_l2_error_with_yaw" => {
             let w = if metric == "ego_expert_l2_error" { 0.0 } else { 2.5 };
-            let e = ego_expert_l2_error(&h.ego, &h.expert, w);
+            let e = ego_expert_l2_error(
+                &h.ego,
+                &h.expert,
+                &OpenLoopVehicles { planned: EGO, expert: EGO },
+                w,
+            );
             let s = series_statistics(&e);
             let stats = vec![s[0], s[2], s[3]];
             check(&exp, vec![Ours { stats, series: None }])
@@ -476,7 +499,7 @@ fn run_case(path: &Path) -> (String, Status) {
         "ego_is_comfortable" => {
             // The devkit test never computes the sub-metrics, so every flag keeps its default
             // False; the data itself passes all six CLS bounds, which we check instead.
-            match ego_is_comfortable(&h.ego, &ComfortConfig::nuplan()) {
+            match ego_is_comfortable(&h.ego, &EGO, &ComfortConfig::nuplan()) {
                 Ok(r) if r.comfortable => Status::KnownArtefact(
                     "devkit test never runs the sub-metrics (expects False); our check passes its data on all six bounds"
                         .into(),

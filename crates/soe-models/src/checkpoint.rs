@@ -4,7 +4,7 @@
 //! the other planner) become [`ModelError::CheckpointMismatch`] naming the file.
 
 use crate::ModelError;
-use crate::train::TrainConfig;
+use crate::meta::{CheckpointMeta, TrainConfig};
 use burn::module::Module;
 use std::io::Read;
 use std::path::Path;
@@ -130,4 +130,28 @@ pub fn load_module<M: Module>(init: impl FnOnce() -> M, path: &Path) -> Result<M
             })
         }
     }
+}
+
+/// Reads a checkpoint's metadata, naming the file on error.
+pub fn read_meta(dir: &Path) -> Result<CheckpointMeta, ModelError> {
+    let p = dir.join("meta.json");
+    let text = std::fs::read_to_string(&p)
+        .map_err(|e| ModelError::Checkpoint { path: p.clone(), reason: e.to_string() })?;
+    let meta: CheckpointMeta =
+        serde_json::from_str(&text).map_err(|e| ModelError::CheckpointMeta {
+            path: p.clone(),
+            line: e.line(),
+            column: e.column(),
+            reason: format!("not a checkpoint's meta.json: {e}"),
+        })?;
+    let expected = CHECKPOINT_FORMAT_VERSION;
+    if meta.format_version != expected {
+        return Err(ModelError::CheckpointVersion {
+            path: p,
+            found: meta.format_version,
+            expected,
+        });
+    }
+    check_model_config(&meta.config, &p)?;
+    Ok(meta)
 }

@@ -7,9 +7,9 @@ use crate::plantf::PlanTfInput;
 use burn::prelude::*;
 use burn::tensor::TensorData;
 use rayon::prelude::*;
-use soe_features::sample::{SampleRng, perturb, recovery_target};
+use soe_features::sample::{SampleRng, perturb_vehicle, recovery_target};
 use soe_features::scene::LogObservations;
-use soe_features::{RasterConfig, SampleConfig, VectorConfig, build_raster, build_vector};
+use soe_features::{RasterConfig, SampleConfig, VectorConfig, build_raster_for, build_vector_for};
 use soe_scenario::{MapIndex, Scenario};
 
 /// Expert logs prepared for sampling.
@@ -110,15 +110,17 @@ pub fn make_batch(
             let s = &data.scenarios[si];
             let mut rng = SampleRng::new(mix(mix(seed, epoch as u64), it as u64));
             let mut scene = data.obs[si].scene(s, &data.maps[si], k, sample.history);
+            // Training samples are the recorded expert's, measured with its vehicle.
+            let recorded_ego = s.ego_vehicle_parameters();
             if augment && rng.unit() < sample.perturb_probability {
-                perturb(&mut scene, &sample.perturb_bounds, &mut rng);
+                perturb_vehicle(&mut scene, &recorded_ego, &sample.perturb_bounds, &mut rng);
             }
             let now = scene.ego.last().copied().unwrap_or_default();
             let full = recovery_target(s, k, &now, horizon, sample.recovery_steps)
                 .unwrap_or_else(|_| vec![0.0; horizon * 3]);
             match kind {
                 FeatureKind::Raster(cfg, stride, dropout) => {
-                    let r = build_raster(&scene, cfg).ok();
+                    let r = build_raster_for(&scene, &recorded_ego, cfg).ok();
                     // Hidden ego state reads as zeros, so the head learns a plan from the scene.
                     let ego = if augment && dropout > 0.0 && rng.unit() < dropout {
                         [0.0, 0.0]
@@ -133,7 +135,7 @@ pub fn make_batch(
                     (r, None, ego, t, Vec::new(), Vec::new(), Vec::new())
                 }
                 FeatureKind::Vector(cfg, steps, dropout) => {
-                    let v = build_vector(&scene, cfg).ok();
+                    let v = build_vector_for(&scene, &recorded_ego, cfg).ok();
                     let t: Vec<f32> = (0..steps)
                         .flat_map(|j| {
                             let (x, y, h) = (full[3 * j], full[3 * j + 1], full[3 * j + 2]);

@@ -10,6 +10,7 @@ pub mod batch;
 pub mod checkpoint;
 pub mod data;
 pub mod loss;
+pub mod meta;
 pub mod openloop;
 pub mod optim;
 pub mod perf;

@@ -4,15 +4,15 @@
 //! likely mode and returns global trajectories.
 
 use crate::batch::{raster_batch, vector_batch};
-use crate::checkpoint::load_module;
+use crate::checkpoint::{load_module, read_meta};
+use crate::meta::{PlannerKind, TrainConfig};
 use crate::plantf::PlanTfOutput;
 use crate::raster_infer::Trunk;
-use crate::train::{PlannerKind, TrainConfig, read_meta};
 use crate::{ModelError, PlanTf, RasterCnn};
 use burn::prelude::*;
 use rayon::prelude::*;
-use soe_features::{EgoFrame, SceneView, build_raster, build_vector};
-use soe_scenario::{Pose, Trajectory, TrajectoryPoint};
+use soe_features::{EgoFrame, SceneView, build_raster_for, build_vector_for};
+use soe_scenario::{Pose, Trajectory, TrajectoryPoint, VehicleParameters};
 use soe_sim::{Planner, PlannerError, PlannerInput};
 use std::path::Path;
 
@@ -66,18 +66,28 @@ impl LearnedPlanner {
         &self.cfg
     }
 
-    /// Plans the given scenes, returning ego-frame poses `(x, y, heading)` and their spacing in
+    /// Plans the given scenes, each with the ego vehicle it is driven with (the features draw
+    /// and measure that ego), returning ego-frame poses `(x, y, heading)` and their spacing in
     /// log steps.
     pub fn plan_scenes(
         &self,
         scenes: &[SceneView<'_>],
+        vehicles: &[VehicleParameters],
     ) -> Result<(Vec<Vec<Pose>>, usize), PlannerError> {
+        if vehicles.len() != scenes.len() {
+            return Err(PlannerError::new(format!(
+                "{} scenes but {} vehicles",
+                scenes.len(),
+                vehicles.len()
+            )));
+        }
         let fail = |e: soe_features::FeatureError| PlannerError::new(format!("features: {e}"));
         let (flat, steps, stride) = match &self.net {
             Net::Raster(m, trunk) => {
                 let rs: Vec<_> = scenes
                     .par_iter()
-                    .map(|s| build_raster(s, &self.cfg.raster))
+                    .zip(vehicles)
+                    .map(|(s, v)| build_raster_for(s, v, &self.cfg.raster))
                     .collect::<Result<_, _>>()
                     .map_err(fail)?;
                 let items: Vec<_> = rs
@@ -102,7 +112,8 @@ impl LearnedPlanner {
             Net::PlanTf(m) => {
                 let vs: Vec<_> = scenes
                     .par_iter()
-                    .map(|s| build_vector(s, &self.cfg.vector))
+                    .zip(vehicles)
+                    .map(|(s, v)| build_vector_for(s, v, &self.cfg.vector))
                     .collect::<Result<_, _>>()
                     .map_err(fail)?;
                 let refs: Vec<_> = vs.iter().collect();
@@ -152,7 +163,8 @@ impl Planner for LearnedPlanner {
                 lights: inp.traffic_lights,
             })
             .collect();
-        let (poses, stride) = match self.plan_scenes(&scenes) {
+        let vehicles: Vec<VehicleParameters> = inputs.iter().map(|inp| *inp.vehicle).collect();
+        let (poses, stride) = match self.plan_scenes(&scenes, &vehicles) {
             Ok(p) => p,
             Err(e) => return inputs.iter().map(|_| Err(e.clone())).collect(),
         };

@@ -3,142 +3,20 @@
 //! `device.seed`, data order from a permutation of (seed, epoch), augmentation from (seed,
 //! epoch, item).
 
-use crate::data::{Batch, FeatureKind, LogData, make_batch, mix};
+use crate::data::{Batch, LogData, make_batch, mix};
 use crate::loss::{plantf_loss, raster_loss};
-use crate::optim::{OptimConfig, clip_global_norm, optimizer, scheduler};
-use crate::{ModelError, PlanTf, PlanTfConfig, RasterCnn, RasterCnnConfig};
+use crate::optim::{clip_global_norm, optimizer, scheduler};
+use crate::{ModelError, PlanTf, RasterCnn};
+// Moved down to break the checkpoint/train/planner cycle; re-exported so paths stay.
+pub use crate::checkpoint::read_meta;
+pub use crate::meta::{CheckpointMeta, EpochReport, PlannerKind, TrainConfig};
 use burn::lr_scheduler::LrSchedulerRecord;
 use burn::module::Module;
 use burn::optim::GradientsParams;
 use burn::prelude::*;
-use serde::{Deserialize, Serialize};
 use soe_features::sample::SampleRng;
-use soe_features::{RasterConfig, SampleConfig, VectorConfig};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
-
-/// Which learned planner.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum PlannerKind {
-    /// RasterCnn.
-    Raster,
-    /// PlanTf.
-    Plantf,
-}
-
-impl PlannerKind {
-    /// Command-line name.
-    pub fn name(&self) -> &'static str {
-        match self {
-            Self::Raster => "raster",
-            Self::Plantf => "plantf",
-        }
-    }
-}
-
-/// Everything a training run depends on (stored in every checkpoint's metadata).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct TrainConfig {
-    /// Planner.
-    pub planner: PlannerKind,
-    /// Run seed (absent from profile files: each run sets its own).
-    #[serde(default)]
-    pub seed: u64,
-    /// Epochs.
-    pub epochs: usize,
-    /// Batch size.
-    pub batch_size: usize,
-    /// Optimiser and schedule.
-    pub optim: OptimConfig,
-    /// Sampling and augmentation.
-    pub sample: SampleConfig,
-    /// Raster features.
-    pub raster: RasterConfig,
-    /// RasterCnn sizes.
-    pub raster_cnn: RasterCnnConfig,
-    /// Vector features.
-    pub vector: VectorConfig,
-    /// PlanTf sizes.
-    pub plantf: PlanTfConfig,
-}
-
-impl TrainConfig {
-    /// CPU-sized defaults for `planner`.
-    pub fn default_for(planner: PlannerKind, seed: u64) -> Self {
-        let raster = RasterConfig::default();
-        Self {
-            planner,
-            seed,
-            epochs: 6,
-            batch_size: 32,
-            optim: OptimConfig::default(),
-            sample: SampleConfig::default(),
-            raster_cnn: RasterCnnConfig {
-                in_channels: raster.channels(),
-                ..RasterCnnConfig::default()
-            },
-            raster,
-            vector: VectorConfig { max_agents: 16, max_polylines: 32, ..VectorConfig::default() },
-            plantf: PlanTfConfig::default(),
-        }
-    }
-
-    /// Log steps between RasterCnn output poses (8 s over its output count).
-    pub fn raster_stride(&self) -> usize {
-        (self.sample.future_steps / self.raster_cnn.future_steps.max(1)).max(1)
-    }
-
-    /// The batch content for this planner.
-    pub fn feature_kind(&self) -> FeatureKind<'_> {
-        match self.planner {
-            PlannerKind::Raster => {
-                FeatureKind::Raster(&self.raster, self.raster_stride(), self.raster_cnn.ego_dropout)
-            }
-            PlannerKind::Plantf => FeatureKind::Vector(
-                &self.vector,
-                self.plantf.future_steps,
-                self.plantf.state_dropout,
-            ),
-        }
-    }
-}
-
-/// One epoch's numbers.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct EpochReport {
-    /// Epoch from 1.
-    pub epoch: usize,
-    /// Mean training loss.
-    pub train_loss: f64,
-    /// Mean validation loss (no augmentation).
-    pub val_loss: f64,
-    /// Open-loop average displacement error of the (most likely) plan over its horizon on the
-    /// validation samples, m.
-    pub val_ade: f64,
-    /// Final displacement error, m.
-    pub val_fde: f64,
-    /// nuPlan's open-loop score of the validation plans (see `openloop`).
-    pub val_ols: f64,
-    /// Training samples per second (wall clock).
-    pub samples_per_s: f64,
-    /// Parameters.
-    pub num_params: usize,
-}
-
-/// Checkpoint metadata (`meta.json`).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct CheckpointMeta {
-    /// Format version of the checkpoint folder.
-    pub format_version: u32,
-    /// The run's configuration.
-    pub config: TrainConfig,
-    /// The epoch's report.
-    pub report: EpochReport,
-}
 
 /// The checkpoint folder of `epoch` under a run folder.
 pub fn epoch_dir(run: &Path, epoch: usize) -> PathBuf {
@@ -152,30 +30,6 @@ pub fn last_epoch(run: &Path) -> Option<usize> {
         .filter_map(|e| e.file_name().to_str()?.strip_prefix("epoch-")?.parse::<usize>().ok())
         .filter(|&e| epoch_dir(run, e).join("meta.json").is_file())
         .max()
-}
-
-/// Reads a checkpoint's metadata, naming the file on error.
-pub fn read_meta(dir: &Path) -> Result<CheckpointMeta, ModelError> {
-    let p = dir.join("meta.json");
-    let text = std::fs::read_to_string(&p)
-        .map_err(|e| ModelError::Checkpoint { path: p.clone(), reason: e.to_string() })?;
-    let meta: CheckpointMeta =
-        serde_json::from_str(&text).map_err(|e| ModelError::CheckpointMeta {
-            path: p.clone(),
-            line: e.line(),
-            column: e.column(),
-            reason: format!("not a checkpoint's meta.json: {e}"),
-        })?;
-    let expected = crate::checkpoint::CHECKPOINT_FORMAT_VERSION;
-    if meta.format_version != expected {
-        return Err(ModelError::CheckpointVersion {
-            path: p,
-            found: meta.format_version,
-            expected,
-        });
-    }
-    crate::checkpoint::check_model_config(&meta.config, &p)?;
-    Ok(meta)
 }
 
 fn loss_of_raster(model: &RasterCnn, b: Batch) -> (Tensor<1>, Tensor<3>, Tensor<3>) {

@@ -121,17 +121,12 @@ pub fn lead_for(
 pub struct IdmPlanner {
     /// Constants.
     pub config: IdmConfig,
-    vehicle: VehicleParameters,
     paths: Vec<Option<RoutePath>>,
 }
 
 impl Default for IdmPlanner {
     fn default() -> Self {
-        Self {
-            config: IdmConfig::nuplan(),
-            vehicle: VehicleParameters::pacifica(),
-            paths: Vec::new(),
-        }
+        Self { config: IdmConfig::nuplan(), paths: Vec::new() }
     }
 }
 
@@ -155,7 +150,6 @@ impl Planner for IdmPlanner {
 
     fn plan(&mut self, inputs: &[PlannerInput<'_>]) -> Vec<Result<Trajectory, PlannerError>> {
         let cfg = self.config;
-        let vehicle = self.vehicle;
         let paths = &self.paths;
         inputs
             .par_iter()
@@ -173,7 +167,7 @@ impl Planner for IdmPlanner {
                     &cur.agents,
                     inp.traffic_lights,
                     &cur.ego,
-                    &vehicle,
+                    inp.vehicle,
                     horizon,
                 );
                 Ok(unroll_idm(

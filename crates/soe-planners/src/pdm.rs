@@ -144,7 +144,7 @@ fn off_road(map: &MapIndex, c: soe_scenario::Point) -> bool {
 pub struct PdmClosedPlanner {
     /// Constants.
     pub config: PdmConfig,
-    vehicle: VehicleParameters,
+    /// Tracker and motion model of the proposals' rollout; both drive the input's vehicle.
     tracker: LqrTracker,
     model: KinematicBicycle,
     metric: MetricConfig,
@@ -155,7 +155,6 @@ impl Default for PdmClosedPlanner {
     fn default() -> Self {
         Self {
             config: PdmConfig::default(),
-            vehicle: VehicleParameters::pacifica(),
             tracker: LqrTracker::nuplan(),
             model: KinematicBicycle::nuplan(),
             metric: MetricConfig::nuplan(),
@@ -167,16 +166,17 @@ impl Default for PdmClosedPlanner {
 impl PdmClosedPlanner {
     fn score(
         &self,
+        v: &VehicleParameters,
         map: &MapIndex,
         centre: &RoutePath,
         states: &[EgoState],
         fc: &Forecast,
     ) -> ProposalScore {
-        let v = &self.vehicle;
         // Collisions and comfort as nuPlan's metrics compute them (soe-metrics), on the
         // executed proposal; lateral contacts count as in-lane (no map query per proposal).
         let collisions = no_ego_at_fault_collisions(
             states,
+            v,
             &fc.per_step,
             &vec![true; states.len()],
             &self.metric.collision,
@@ -184,7 +184,8 @@ impl PdmClosedPlanner {
         let collision_mult = collisions.score;
         let collision_time =
             collisions.collisions.iter().find(|c| c.at_fault).map(|c| c.sample as f64 * 0.1);
-        let comfort = ego_is_comfortable(states, &self.metric.comfort).map_or(0.0, |c| c.score());
+        let comfort =
+            ego_is_comfortable(states, v, &self.metric.comfort).map_or(0.0, |c| c.score());
         let mut drivable = 1.0;
         let mut ttc = 1.0;
         for (k, e) in states.iter().enumerate().skip(1) {
@@ -221,14 +222,22 @@ impl PdmClosedPlanner {
         }
     }
 
-    fn execute(&self, ego: &EgoState, traj: &Trajectory, steps: usize) -> Option<Vec<EgoState>> {
-        let reference = self.tracker.prepare(traj).ok()?;
+    fn execute(
+        &self,
+        v: &VehicleParameters,
+        ego: &EgoState,
+        traj: &Trajectory,
+        steps: usize,
+    ) -> Option<Vec<EgoState>> {
+        let tracker = LqrTracker { vehicle: *v, ..self.tracker };
+        let model = KinematicBicycle { vehicle: *v, ..self.model };
+        let reference = tracker.prepare(traj).ok()?;
         let mut states = Vec::with_capacity(steps + 1);
         let mut e = *ego;
         states.push(e);
         for _ in 0..steps {
-            let cmd = self.tracker.command(&e, &reference);
-            e = self.model.propagate(&e, cmd, 0.1);
+            let cmd = tracker.command(&e, &reference);
+            e = model.propagate(&e, cmd, 0.1);
             if !e.is_finite() {
                 return None;
             }
@@ -263,7 +272,8 @@ impl PdmClosedPlanner {
         let cur = inp.history.current().ok_or_else(|| PlannerError::new("empty history"))?;
         let ego = cur.ego;
         let cfg = &self.config;
-        let ego_shape = ConvexShape::hull(&self.vehicle.footprint(ego.pose));
+        let v = inp.vehicle;
+        let ego_shape = ConvexShape::hull(&v.footprint(ego.pose));
         let fc = forecast(&cur.agents, ego_shape.as_ref(), cfg.proposal_steps);
         let centre = &paths[0];
         let max_frac = cfg.speed_fractions.iter().copied().fold(0.0, f64::max);
@@ -274,15 +284,7 @@ impl PdmClosedPlanner {
             let limit =
                 inp.map.segments[path.segment_at(s_now)].speed_limit.unwrap_or(cfg.fallback_limit);
             let horizon = 20.0 + limit * max_frac * 8.0;
-            let lead = lead_for(
-                path,
-                inp.map,
-                &cur.agents,
-                inp.traffic_lights,
-                &ego,
-                &self.vehicle,
-                horizon,
-            );
+            let lead = lead_for(path, inp.map, &cur.agents, inp.traffic_lights, &ego, v, horizon);
             for &frac in &cfg.speed_fractions {
                 let (traj, _) = unroll_idm(
                     &cfg.idm,
@@ -294,8 +296,10 @@ impl PdmClosedPlanner {
                     cfg.fallback_limit,
                     cfg.proposal_steps,
                 );
-                let Some(states) = self.execute(&ego, &traj, cfg.proposal_steps) else { continue };
-                scored.push((pi, frac, lead, self.score(inp.map, centre, &states, &fc)));
+                let Some(states) = self.execute(v, &ego, &traj, cfg.proposal_steps) else {
+                    continue;
+                };
+                scored.push((pi, frac, lead, self.score(v, inp.map, centre, &states, &fc)));
             }
         }
         let max_progress = scored

@@ -187,6 +187,8 @@ fn draw_legend<DB: DrawingBackend>(
 /// One frame's dynamic content.
 struct Frame<'a> {
     ego: Pose,
+    /// The ego's geometry: the SimLog's vehicle, or the scenario's recorded one.
+    vehicle: VehicleParameters,
     agents: Vec<ObservedAgent>,
     lights: Vec<(u32, LightStatus)>,
     step: Option<&'a SimStep>,
@@ -204,7 +206,7 @@ fn draw_frame<DB: DrawingBackend>(
     opts: &RenderOptions,
     legend: bool,
 ) -> Result<(), String> {
-    let veh = VehicleParameters::pacifica();
+    let veh = frame.vehicle;
     let view = View {
         center: veh.center_pose(frame.ego).point(),
         px_per_m: opts.px_per_m,
@@ -308,6 +310,7 @@ pub(crate) fn draw_log_step<DB: DrawingBackend>(
     };
     let frame = Frame {
         ego: step.ego.pose,
+        vehicle: log.vehicle,
         agents: step.agents.clone(),
         lights: step.traffic_lights.clone(),
         step: Some(step),
@@ -360,6 +363,7 @@ fn frame_at<'a>(
             })?;
             Ok(Frame {
                 ego: step.ego.pose,
+                vehicle: l.vehicle,
                 agents: step.agents.clone(),
                 lights: step.traffic_lights.clone(),
                 step: Some(step),
@@ -375,7 +379,13 @@ fn frame_at<'a>(
                 ))
             })?;
             let agents = scenario.observed_at(k);
-            Ok(Frame { ego: ego.pose, agents, lights: scenario.lights_at(k), step: None })
+            Ok(Frame {
+                ego: ego.pose,
+                vehicle: scenario.ego_vehicle_parameters(),
+                agents,
+                lights: scenario.lights_at(k),
+                step: None,
+            })
         }
     }
 }

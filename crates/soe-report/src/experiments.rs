@@ -3,7 +3,7 @@
 //! m best epochs of one training run instead of m seeds) and selection robustness
 //! (`robustness`: the pair chosen on train-val against the pair chosen on val, both on val).
 
-use crate::page::{Assets, esc, figure, pct};
+use crate::html::{Assets, esc, figure, pct};
 use crate::results::PlannerResults;
 use crate::{ReportError, plots};
 use std::fmt::Write as _;

@@ -8,9 +8,11 @@ pub mod build;
 pub mod clip;
 pub mod experiments;
 mod glyphs;
+mod html;
 pub mod page;
 pub mod plots;
-pub mod results;
+/// The run's outputs as the pipeline wrote them: one schema, from soe-results.
+pub use soe_results as results;
 pub mod scenarios;
 pub mod trace;
 
@@ -41,6 +43,9 @@ pub enum ReportError {
         /// What the OS said.
         reason: String,
     },
+    /// results.json, scores.csv or timings.json cannot be read or does not hold the schema.
+    #[error(transparent)]
+    Results(#[from] soe_results::ResultsError),
     /// A file the report reads is malformed.
     #[error("{path}: cannot parse: {reason}")]
     Parse {

@@ -2,46 +2,14 @@
 //! network), every number formatted from the run's files. Cells that tests and readers look
 //! up carry a `data-cell` key, e.g. `t1/raster/soe/test-nr`.
 
-use crate::results::{PlannerResults, Results, ScoreRow, TableRow, Timings};
-use std::collections::BTreeMap;
+use crate::html::figure;
+pub use crate::html::{Assets, esc, pct};
+use crate::results::{PlannerResults, Results, ScoreCsvRow as ScoreRow, TableRow, Timings};
 use std::fmt::Write as _;
 
-/// Escapes text for HTML content and attribute values.
-pub fn esc(s: &str) -> String {
-    let mut o = String::with_capacity(s.len());
-    for c in s.chars() {
-        match c {
-            '&' => o.push_str("&amp;"),
-            '<' => o.push_str("&lt;"),
-            '>' => o.push_str("&gt;"),
-            '"' => o.push_str("&quot;"),
-            '\'' => o.push_str("&#39;"),
-            c => o.push(c),
-        }
-    }
-    o
-}
-
-/// A score in [0, 1] as the tables print it (x100, one decimal).
-pub fn pct(v: f64) -> String {
-    format!("{:.1}", v * 100.0)
-}
-
-fn opt_pct(v: Option<f64>) -> String {
-    v.map_or_else(|| "–".to_string(), pct)
-}
-
-/// What the page links besides the tables: figure files and animations, relative to the page.
-#[derive(Debug, Clone, Default)]
-pub struct Assets {
-    /// planner -> figure kind ("matrix", "curves", "n_sweep", "families") -> file.
-    pub figures: BTreeMap<String, BTreeMap<String, String>>,
-    /// planner -> (split, mode, scenario) -> animation file.
-    pub animations: BTreeMap<String, BTreeMap<(String, String, String), String>>,
-    /// Visible notes: what is absent and why (missing traces, skipped stages).
-    pub notes: Vec<String>,
-    /// Downloads: (label, file).
-    pub downloads: Vec<(String, String)>,
+/// A mean that may be undefined (NaN: an empty set) as a dash.
+fn opt_pct(v: f64) -> String {
+    if v.is_finite() { pct(v) } else { "–".to_string() }
 }
 
 /// Builds the page.
@@ -142,7 +110,7 @@ fn table1(h: &mut String, r: &Results, timings: &Timings) {
         );
         for k in &keys {
             let cell = format!("t1/{group}/{}/{k}", t.kind);
-            let v = t.scores.get(*k).copied();
+            let v = t.scores.get(*k).copied().unwrap_or(f64::NAN);
             let _ = write!(h, "<td class=\"num\" data-cell=\"{}\">{}</td>", esc(&cell), opt_pct(v));
         }
         let ms = ms.map_or_else(|| "–".to_string(), |v| format!("{v:.2}"));
@@ -163,21 +131,6 @@ fn interval(ci: Option<crate::results::Interval>) -> String {
     ci.map_or_else(String::new, |c| {
         format!(" [{}, {}] ({:.0} %)", pct(c.lo), pct(c.hi), c.level * 100.0)
     })
-}
-
-/// An `<img>` of the planner's figure `kind` with its caption, when it was drawn.
-pub(crate) fn figure(h: &mut String, assets: &Assets, planner: &str, kind: &str, caption: &str) {
-    if let Some(f) = assets.figures.get(planner).and_then(|m| m.get(kind)) {
-        let _ = writeln!(
-            h,
-            "<figure><img class=\"fig\" data-fig=\"{}/{}\" src=\"{}\" alt=\"{}\"><figcaption>{}</figcaption></figure>",
-            esc(planner),
-            esc(kind),
-            esc(f),
-            esc(caption),
-            esc(caption)
-        );
-    }
 }
 
 fn planner_section(
@@ -232,14 +185,14 @@ fn planner_section(
     }
     h.push_str("</tbody></table>\n<p class=\"caption\">theta(a, b) = f(SoE(a, b)) - max(f(a), f(b)), x100, with paired bootstrap intervals over scenarios; the chosen pair is highlighted.</p>\n");
     if let Some(t) = &p.stats.best_vs_better_expert {
-        let better = p.stats.better_expert.and_then(|i| p.models.get(i)).map_or("?", |s| s);
+        let better = p.models.get(p.stats.better_expert).map_or("?", |s| s);
         let _ = writeln!(
             h,
             "<p class=\"stat\">Chosen pair against its better expert <code>{}</code> on {} scenarios: mean difference {:+.1}{}, wins/losses/ties {}/{}/{}, sign-flip p = {:.3}.</p>",
             esc(better),
             t.n,
             t.mean_diff * 100.0,
-            interval(t.ci),
+            interval(Some(t.ci)),
             t.wins,
             t.losses,
             t.ties,
@@ -301,12 +254,14 @@ fn planner_section(
 }
 
 /// Does the choice made on the selection split hold on held-out scenarios?
-fn transfer(h: &mut String, name: &str, p: &PlannerResults, t: &crate::results::Transfer) {
-    let rho = t.spearman.map_or("undefined".to_string(), |r| format!("{r:+.2}"));
+fn transfer(h: &mut String, name: &str, p: &PlannerResults, heldout: &crate::results::Transfer) {
+    let t = &heldout.result;
+    let rho =
+        if t.spearman.is_finite() { format!("{:+.2}", t.spearman) } else { "undefined".into() };
     let _ = writeln!(
         h,
         "<h3>Selection transfer to {split}</h3>\n<p class=\"stat\">Spearman rank correlation of theta on {sel} against theta on {split} over the {n} ordered pairs: <span data-cell=\"transfer/{name}\">{rho}</span>. The chosen pair: theta {a:+.1} on {sel}, {b:+.1} on {split}.</p>",
-        split = esc(&t.split),
+        split = esc(&heldout.split),
         sel = esc(&p.select_split),
         n = t.pairs.len(),
         name = esc(name),
@@ -318,7 +273,7 @@ fn transfer(h: &mut String, name: &str, p: &PlannerResults, t: &crate::results::
         h,
         "<th>theta on {}</th><th>theta on {}</th></tr></thead><tbody>",
         esc(&p.select_split),
-        esc(&t.split)
+        esc(&heldout.split)
     );
     for ((a, b), (x, y)) in t.pairs.iter().zip(t.theta_select.iter().zip(&t.theta_heldout)) {
         let model = |i: &usize| p.models.get(*i).map_or("?", |s| s.as_str());
@@ -383,7 +338,7 @@ fn failure_sets(h: &mut String, name: &str, p: &PlannerResults) {
                 row.soe_fails,
                 opt_pct(row.mean_a),
                 opt_pct(row.mean_b),
-                opt_pct(row.mean_soe)
+                opt_pct(row.mean_soe),
             );
         }
     }

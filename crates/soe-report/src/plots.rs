@@ -3,7 +3,7 @@
 //! n sweep. SVG keeps the page sharp at any zoom and its numbers searchable.
 
 use crate::ReportError;
-use crate::results::{Run, SweepPoint};
+use crate::results::{RunResult as Run, SweepRow as SweepPoint};
 use plotters::coord::types::{RangedCoordf64, RangedCoordu32};
 use plotters::prelude::*;
 
@@ -218,7 +218,7 @@ pub fn epoch_curves(
         let body = root.margin(30, 0, 0, 0);
         let areas = body.split_evenly((1, n as usize));
         for (run, area) in runs.iter().zip(&areas) {
-            let max_epoch = run.epochs.iter().map(|p| p.epoch).max().unwrap_or(1).max(2);
+            let max_epoch = run.epochs.iter().map(|p| p.epoch as u32).max().unwrap_or(1).max(2);
             let mut chart = ChartBuilder::on(area)
                 .caption(format!("seed {} (selected {})", run.seed, run.best), ("sans-serif", 12))
                 .margin(6)
@@ -235,9 +235,9 @@ pub fn epoch_curves(
                 .label_style(("sans-serif", 11))
                 .draw()
                 .map_err(|x| e(x.to_string()))?;
-            let series: [Series<'_, crate::results::Epoch, Option<f64>>; 5] = [
-                ("open loop (OLS)", RGBColor(27, 158, 119), |p| p.val_ols),
-                (select_label, RGBColor(5, 113, 176), |p| p.cl_select),
+            let series: [Series<'_, crate::results::EpochRow, Option<f64>>; 5] = [
+                ("open loop (OLS)", RGBColor(27, 158, 119), |p| Some(p.val_ols)),
+                (select_label, RGBColor(5, 113, 176), |p| Some(p.cl_select)),
                 (other_label, RGBColor(202, 0, 32), |p| p.cl_other),
                 ("val CL-NR", RGBColor(117, 112, 179), |p| p.val_nr),
                 ("val CL-R", RGBColor(230, 120, 0), |p| p.val_r),
@@ -246,7 +246,9 @@ pub fn epoch_curves(
                 let pts: Vec<(u32, f64)> = run
                     .epochs
                     .iter()
-                    .filter_map(|p| get(p).map(|v| (p.epoch, v * 100.0)))
+                    .filter_map(|p| {
+                        get(p).filter(|v| v.is_finite()).map(|v| (p.epoch as u32, v * 100.0))
+                    })
                     .collect();
                 if pts.is_empty() {
                     continue;
@@ -272,8 +274,8 @@ pub fn n_sweep(
         let root = SVGBackend::with_string(&mut out, (520, 300)).into_drawing_area();
         let e = |x: String| ReportError::Draw { path: "n_sweep.svg".into(), reason: x };
         root.fill(&WHITE).map_err(|x| e(x.to_string()))?;
-        let lo_n = points.iter().map(|p| p.n).min().unwrap_or(1);
-        let hi_n = points.iter().map(|p| p.n).max().unwrap_or(2).max(lo_n + 1);
+        let lo_n = points.iter().map(|p| p.n as u32).min().unwrap_or(1);
+        let hi_n = points.iter().map(|p| p.n as u32).max().unwrap_or(2).max(lo_n + 1);
         let vals = points
             .iter()
             .flat_map(|p| [p.score, p.theta])
@@ -303,7 +305,7 @@ pub fn n_sweep(
             ("theta", RGBColor(202, 0, 32), |p| p.theta * 100.0),
         ];
         for (label, colour, get) in series {
-            let pts: Vec<(u32, f64)> = points.iter().map(|p| (p.n, get(p))).collect();
+            let pts: Vec<(u32, f64)> = points.iter().map(|p| (p.n as u32, get(p))).collect();
             labelled_line(&mut chart, pts, label, colour, 2, true).map_err(e)?;
         }
         for (label, colour, v) in [
@@ -415,15 +417,18 @@ mod tests {
 
     #[test]
     fn curves_and_sweep_draw_what_is_there() {
-        use crate::results::Epoch;
+        use crate::results::EpochRow as Epoch;
         let runs = vec![Run {
             seed: 3,
             best: "x-s3e2".into(),
             epochs: (1..=3)
                 .map(|k| Epoch {
                     epoch: k,
-                    val_ols: Some(0.1 * k as f64),
-                    cl_select: Some(0.2),
+                    train_loss: 1.0,
+                    val_loss: 1.0,
+                    val_ade: 1.0,
+                    val_ols: 0.1 * k as f64,
+                    cl_select: 0.2,
                     cl_other: None,
                     val_nr: None,
                     val_r: None,

@@ -2,8 +2,8 @@
 //! scenario, split and mode of scores.csv, sortable and filterable (family, split and mode,
 //! "SoE and expert a differ"), each row linking its animation where there is one.
 
-use crate::page::{Assets, esc, pct};
-use crate::results::{PlannerResults, ScoreRow};
+use crate::html::{Assets, esc, pct};
+use crate::results::{PlannerResults, ScoreCsvRow as ScoreRow};
 use std::collections::{BTreeMap, BTreeSet};
 use std::fmt::Write as _;
 

@@ -11,8 +11,8 @@ use crate::ReportError;
 use serde::{Deserialize, Serialize};
 use soe_scenario::geometry::Pose;
 use soe_scenario::{
-    AgentMode, AgentType, EgoState, FORMAT_VERSION, ObservedAgent, Scenario, SimFailure, SimLog,
-    SimStep, Trajectory, TrajectoryPoint,
+    AgentMode, AgentType, EgoState, ObservedAgent, SIMLOG_FORMAT_VERSION, Scenario, SimFailure,
+    SimLog, SimStep, Trajectory, TrajectoryPoint,
 };
 use std::path::Path;
 
@@ -258,11 +258,13 @@ impl Trace {
             });
         }
         Ok(SimLog {
-            format_version: FORMAT_VERSION,
+            format_version: SIMLOG_FORMAT_VERSION,
             scenario_id: self.scenario_id.clone(),
             scenario_type: scenario.scenario_type,
             planner: self.policy.clone(),
             mode: self.mode,
+            // Traces do not record the vehicle: drawn as the scenario's recorded ego.
+            vehicle: scenario.ego_vehicle_parameters(),
             steps,
             failure: self.failure.as_deref().map(|f| parse_failure(f, self.steps.len())),
         })

@@ -58,6 +58,17 @@ pub enum FormatError {
         /// Every problem found, at least one.
         errors: Vec<ValidationError>,
     },
+    /// A SimLog of a format version this build does not read (checked when the log does not
+    /// parse, so that a newer log's new fields are not reported as unknown).
+    #[error("{}: {reason}", path.display())]
+    UnsupportedVersion {
+        /// The file.
+        path: PathBuf,
+        /// The version found.
+        found: u32,
+        /// What this build reads instead.
+        reason: String,
+    },
     /// Serialisation failed (should not happen for well-formed values).
     #[error("{}: cannot serialise: {reason}", path.display())]
     Serialize {
@@ -168,9 +179,34 @@ pub fn save_scenario(s: &Scenario, path: &Path) -> Result<(), FormatError> {
     save(s, path)
 }
 
-/// Loads a SimLog file.
+/// Just the version of a SimLog, every other field skipped.
+#[derive(serde::Deserialize)]
+#[serde(rename = "SimLog")]
+struct SimLogHeader {
+    format_version: u32,
+}
+
+/// Parses a SimLog from RON text (any version in [`crate::SIMLOG_VERSIONS_READ`]; a version-1
+/// log gets the Pacifica); `path` is used in messages. When the text does not parse and its
+/// `format_version` is one this build does not read, the error says so instead.
+pub fn parse_simlog(text: &str, path: &Path) -> Result<SimLog, FormatError> {
+    from_ron_str(text, path).map_err(|e| {
+        match ron::from_str::<SimLogHeader>(text).map(|h| h.format_version) {
+            Ok(found) if !crate::SIMLOG_VERSIONS_READ.contains(&found) => {
+                FormatError::UnsupportedVersion {
+                    path: path.to_path_buf(),
+                    found,
+                    reason: crate::simlog::unsupported_version(found),
+                }
+            }
+            _ => e,
+        }
+    })
+}
+
+/// Loads a SimLog file (see [`parse_simlog`]).
 pub fn load_simlog(path: &Path) -> Result<SimLog, FormatError> {
-    from_ron_str(&read(path)?, path)
+    parse_simlog(&read(path)?, path)
 }
 
 /// Saves a SimLog atomically.

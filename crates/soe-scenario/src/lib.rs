@@ -21,7 +21,9 @@ pub mod vehicle;
 
 pub use geometry::{Point, Pose, angle_diff, wrap_angle};
 pub use index::{Layer, MapIndex, SegIdx, Segment};
-pub use io::{FormatError, load_scenario, load_simlog, save_scenario, save_simlog, write_atomic};
+pub use io::{
+    FormatError, load_scenario, load_simlog, parse_simlog, save_scenario, save_simlog, write_atomic,
+};
 pub use map::*;
 pub use panic::panic_message;
 pub use scenario::*;

@@ -5,7 +5,8 @@ use crate::geometry::Pose;
 use crate::map::{LaneId, Map, RoadblockId};
 use serde::{Deserialize, Serialize};
 
-/// The current version of the scenario and SimLog format.
+/// The current version of the scenario format (the SimLog has its own,
+/// [`crate::SIMLOG_FORMAT_VERSION`]).
 pub const FORMAT_VERSION: u32 = 1;
 
 /// The nuPlan log interval (10 Hz) in microseconds.
@@ -282,6 +283,12 @@ impl Scenario {
     /// Number of simulation iterations N (log samples from t0 on).
     pub fn num_iterations(&self) -> usize {
         self.timestamps_us.len().saturating_sub(self.t0_index)
+    }
+    /// The vehicle the expert log was recorded with (nuPlan's `ego_vehicle_parameters`):
+    /// the Pacifica for every scenario, as the format has no field for it. What the expert's
+    /// rear-axle poses are converted to box centres and footprints with.
+    pub fn ego_vehicle_parameters(&self) -> crate::VehicleParameters {
+        crate::VehicleParameters::pacifica()
     }
     /// Log index of simulation iteration `i`.
     pub fn log_index(&self, iteration: usize) -> usize {

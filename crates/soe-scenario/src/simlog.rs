@@ -3,7 +3,16 @@
 use crate::geometry::Pose;
 use crate::map::LaneId;
 use crate::scenario::{AgentType, EgoState, LightStatus, ScenarioType};
+use crate::vehicle::VehicleParameters;
 use serde::{Deserialize, Serialize};
+
+/// The current SimLog format version. Version 2 records the ego's [`VehicleParameters`];
+/// version 1 logs (no `vehicle` field) are still read, as nuPlan's Pacifica, which was the
+/// only ego they could have been simulated with.
+pub const SIMLOG_FORMAT_VERSION: u32 = 2;
+
+/// The SimLog format versions this build reads.
+pub const SIMLOG_VERSIONS_READ: [u32; 2] = [1, 2];
 
 /// One pose of a planned trajectory (rear axle) at an absolute time.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -111,9 +120,10 @@ pub struct SimFailure {
 
 /// The record of one closed-loop simulation (nuPlan's `SimulationHistory`, N-1 samples).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(deny_unknown_fields, try_from = "SimLogRepr")]
 pub struct SimLog {
-    /// Format version, equal to [`crate::FORMAT_VERSION`].
+    /// Format version: [`SIMLOG_FORMAT_VERSION`] when written by this build (1 for a loaded
+    /// version-1 log).
     pub format_version: u32,
     /// Scenario id.
     pub scenario_id: String,
@@ -123,10 +133,70 @@ pub struct SimLog {
     pub planner: String,
     /// Agent mode.
     pub mode: AgentMode,
+    /// The ego vehicle simulated (`SimConfig`'s); every metric, the report and the features
+    /// measure the ego with it. The Pacifica for a version-1 log.
+    pub vehicle: VehicleParameters,
     /// One entry per simulated iteration 0..N-2.
     pub steps: Vec<SimStep>,
     /// Set when the planner failed and the scenario ended early.
     pub failure: Option<SimFailure>,
+}
+
+/// The SimLog as read, before the version decides what `vehicle` may be.
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields, rename = "SimLog")]
+struct SimLogRepr {
+    format_version: u32,
+    scenario_id: String,
+    scenario_type: ScenarioType,
+    planner: String,
+    mode: AgentMode,
+    #[serde(default, deserialize_with = "present")]
+    vehicle: Option<VehicleParameters>,
+    steps: Vec<SimStep>,
+    failure: Option<SimFailure>,
+}
+
+/// A `vehicle` written as a plain struct (not `Some(..)`), `None` only when absent.
+fn present<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Option<VehicleParameters>, D::Error> {
+    VehicleParameters::deserialize(d).map(Some)
+}
+
+impl TryFrom<SimLogRepr> for SimLog {
+    type Error = String;
+
+    fn try_from(r: SimLogRepr) -> Result<Self, String> {
+        let vehicle = match (r.format_version, r.vehicle) {
+            (1, None) => VehicleParameters::pacifica(),
+            (1, Some(_)) => {
+                return Err("a version-1 SimLog has no `vehicle` field (version 2 has)".into());
+            }
+            (2, Some(v)) => v,
+            (2, None) => return Err("missing field `vehicle` (required from version 2)".into()),
+            (v, _) => return Err(unsupported_version(v)),
+        };
+        if let Some(p) = vehicle.problem() {
+            return Err(p);
+        }
+        Ok(Self {
+            format_version: r.format_version,
+            scenario_id: r.scenario_id,
+            scenario_type: r.scenario_type,
+            planner: r.planner,
+            mode: r.mode,
+            vehicle,
+            steps: r.steps,
+            failure: r.failure,
+        })
+    }
+}
+
+/// The message for a SimLog version this build does not read.
+pub(crate) fn unsupported_version(v: u32) -> String {
+    format!(
+        "SimLog format_version {v} is not supported (this build reads {})",
+        SIMLOG_VERSIONS_READ.map(|v| v.to_string()).join(" and ")
+    )
 }
 
 impl crate::scenario::Scenario {

@@ -9,9 +9,13 @@
 
 use crate::EgoState;
 use crate::geometry::{Point, Pose, box_corners};
+use serde::{Deserialize, Serialize};
 
-/// Dimensions of the ego vehicle, metres (nuPlan `VehicleParameters`).
-#[derive(Debug, Clone, Copy, PartialEq)]
+/// Dimensions of the ego vehicle, metres (nuPlan `VehicleParameters`). Chosen once per run
+/// (`SimConfig`) and recorded in the [`crate::SimLog`], so that the metrics, the features and
+/// the report measure the vehicle that was driven.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct VehicleParameters {
     /// Overall width.
     pub width: f64,
@@ -43,6 +47,33 @@ impl VehicleParameters {
             cog_position_from_rear_axle: 1.67,
             height: 1.777,
         }
+    }
+
+    /// Why these dimensions cannot describe a vehicle (a size not finite and positive, or
+    /// `length` not `front_length + rear_length`), or `None` when they can.
+    pub fn problem(&self) -> Option<String> {
+        let sizes = [
+            ("width", self.width),
+            ("front_length", self.front_length),
+            ("rear_length", self.rear_length),
+            ("length", self.length),
+            ("wheel_base", self.wheel_base),
+            ("height", self.height),
+        ];
+        if let Some((name, v)) = sizes.iter().find(|(_, v)| !(v.is_finite() && *v > 0.0)) {
+            return Some(format!("vehicle {name} {v} is not a positive finite length"));
+        }
+        if !self.cog_position_from_rear_axle.is_finite() {
+            return Some("vehicle cog_position_from_rear_axle is not finite".into());
+        }
+        let sum = self.front_length + self.rear_length;
+        if (self.length - sum).abs() > 1e-6 * sum {
+            return Some(format!(
+                "vehicle length {} is not front_length + rear_length = {sum}",
+                self.length
+            ));
+        }
+        None
     }
 
     /// Distance from the rear axle forward to the box centre, `length/2 - rear_length`

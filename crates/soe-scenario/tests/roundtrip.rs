@@ -5,9 +5,10 @@
 use soe_scenario::builder::straight_road_scenario;
 use soe_scenario::io::{from_ron_str, parse_scenario, to_ron_string};
 use soe_scenario::{
-    AgentMode, AgentType, EgoState, FormatError, LightStatus, ObservedAgent, Pose, Scenario,
-    ScenarioType, SimFailure, SimLog, SimStep, Trajectory, TrajectoryPoint, load_scenario,
-    load_simlog, save_scenario, save_simlog,
+    AgentMode, AgentType, EgoState, FormatError, LightStatus, ObservedAgent, Pose,
+    SIMLOG_FORMAT_VERSION, Scenario, ScenarioType, SimFailure, SimLog, SimStep, Trajectory,
+    TrajectoryPoint, VehicleParameters, load_scenario, load_simlog, parse_simlog, save_scenario,
+    save_simlog,
 };
 use std::path::{Path, PathBuf};
 
@@ -105,6 +106,20 @@ fn floats_that_do_not_print_short_survive() {
     assert_eq!(to_ron_string(&back).unwrap(), text);
 }
 
+/// A vehicle that is not the Pacifica, so that a round trip shows the field is kept.
+fn bus() -> VehicleParameters {
+    let (front_length, rear_length) = (9.0, 3.0);
+    VehicleParameters {
+        width: 2.55,
+        front_length,
+        rear_length,
+        length: front_length + rear_length,
+        wheel_base: 6.0,
+        cog_position_from_rear_axle: 2.5,
+        height: 3.2,
+    }
+}
+
 fn sample_simlog() -> SimLog {
     let ego = |k: usize| EgoState {
         timestamp_us: 2_100_000 + k as i64 * 100_000,
@@ -142,11 +157,12 @@ fn sample_simlog() -> SimLog {
         })
         .collect();
     SimLog {
-        format_version: 1,
+        format_version: SIMLOG_FORMAT_VERSION,
         scenario_id: "straight_road".into(),
         scenario_type: ScenarioType::FollowingLaneWithLead,
         planner: "soe".into(),
         mode: AgentMode::Reactive,
+        vehicle: bus(),
         steps,
         failure: Some(SimFailure { iteration: 2, reason: "planner returned \"NaN\"\n".into() }),
     }
@@ -179,6 +195,68 @@ fn simlog_unknown_field_is_a_parse_error() {
     assert_eq!(*l, line);
     assert!(reason.contains("planer"), "{reason}");
     assert!(err.to_string().starts_with(&format!("x.simlog.ron:{line}:")), "{err}");
+}
+
+/// A SimLog as version 1 wrote it: no `vehicle` field.
+const V1_SIMLOG: &str = "(
+  format_version: 1,
+  scenario_id: \"old\",
+  scenario_type: stopping_with_lead,
+  planner: \"idm\",
+  mode: non_reactive,
+  steps: [
+    (
+      iteration: 0,
+      ego: (timestamp_us: 0, pose: (x: 1.0, y: 2.0, heading: 0.0), vx: 3.0, vy: 0.0, ax: 0.0, ay: 0.0, angular_velocity: 0.0, angular_acceleration: 0.0, steering_angle: 0.0, steering_rate: 0.0),
+      agents: [],
+      traffic_lights: [],
+      trajectory: None,
+    ),
+  ],
+  failure: None,
+)
+";
+
+#[test]
+fn a_version_1_simlog_loads_as_the_pacifica() {
+    let log = parse_simlog(V1_SIMLOG, Path::new("old.simlog.ron")).unwrap();
+    assert_eq!(log.format_version, 1);
+    assert_eq!(log.vehicle, VehicleParameters::pacifica());
+    assert_eq!(log.steps.len(), 1);
+    assert_eq!(log.steps[0].expert_index, None);
+}
+
+#[test]
+fn the_vehicle_field_is_gated_on_the_version() {
+    let v2 = to_ron_string(&sample_simlog()).unwrap();
+    assert!(v2.contains("vehicle: ("), "{v2}");
+    let v1_with_vehicle = v2.replacen("format_version: 2,", "format_version: 1,", 1);
+    let err = parse_simlog(&v1_with_vehicle, Path::new("a.simlog.ron")).unwrap_err();
+    assert!(err.to_string().contains("version-1 SimLog has no `vehicle`"), "{err}");
+    let v2_without = V1_SIMLOG.replacen("format_version: 1,", "format_version: 2,", 1);
+    let err = parse_simlog(&v2_without, Path::new("b.simlog.ron")).unwrap_err();
+    assert!(err.to_string().starts_with("b.simlog.ron:"), "{err}");
+    assert!(err.to_string().contains("`vehicle`"), "{err}");
+    let bad = v2.replacen("width: 2.55,", "width: -2.55,", 1);
+    let err = parse_simlog(&bad, Path::new("c.simlog.ron")).unwrap_err();
+    assert!(err.to_string().contains("vehicle width -2.55"), "{err}");
+}
+
+#[test]
+fn a_newer_simlog_version_is_refused_by_name() {
+    let v3 = to_ron_string(&sample_simlog())
+        .unwrap()
+        .replacen("format_version: 2,", "format_version: 3,", 1)
+        .replacen("planner: ", "sensor_rig: \"lidar\",\n  planner: ", 1);
+    let err = parse_simlog(&v3, Path::new("new.simlog.ron")).unwrap_err();
+    let FormatError::UnsupportedVersion { found: 3, .. } = &err else { panic!("{err:?}") };
+    assert_eq!(
+        err.to_string(),
+        "new.simlog.ron: SimLog format_version 3 is not supported (this build reads 1 and 2)"
+    );
+    let plain = v3.replacen("sensor_rig: \"lidar\",\n  ", "", 1);
+    let err = parse_simlog(&plain, Path::new("new.simlog.ron")).unwrap_err();
+    assert!(matches!(err, FormatError::UnsupportedVersion { found: 3, .. }), "{err:?}");
 }
 
 #[test]

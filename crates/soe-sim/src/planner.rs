@@ -2,7 +2,9 @@
 //! scenarios at one iteration index (DESIGN.md section 4).
 
 use crate::history::HistoryBuffer;
-use soe_scenario::{LaneId, LightStatus, MapIndex, Pose, RoadblockId, Scenario, Trajectory};
+use soe_scenario::{
+    LaneId, LightStatus, MapIndex, Pose, RoadblockId, Scenario, Trajectory, VehicleParameters,
+};
 
 /// A planner's failure at one scenario and step; it ends that scenario, never the batch.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -30,6 +32,9 @@ pub struct PlannerInitialization<'a> {
     pub route_roadblocks: &'a [RoadblockId],
     /// Mission goal, if any.
     pub mission_goal: Option<Pose>,
+    /// The ego vehicle the simulator drives (`SimConfig::vehicle`), so that a planner plans
+    /// and builds its features for the same box the metrics score.
+    pub vehicle: &'a VehicleParameters,
 }
 
 /// What a planner receives at each iteration (nuPlan's `PlannerInput`).
@@ -49,6 +54,8 @@ pub struct PlannerInput<'a> {
     pub scenario: &'a Scenario,
     /// Its map index.
     pub map: &'a MapIndex,
+    /// The ego vehicle the simulator drives (as in [`PlannerInitialization`]).
+    pub vehicle: &'a VehicleParameters,
 }
 
 /// A closed-loop planner. One call plans every scenario of the batch at one iteration, so a

@@ -14,8 +14,8 @@ use crate::trajectory::validate_trajectory;
 use crate::vehicle::VehicleParameters;
 use rayon::prelude::*;
 use soe_scenario::{
-    AgentMode, EgoState, FORMAT_VERSION, MapIndex, ObservedAgent, Scenario, SimFailure, SimLog,
-    SimStep, Trajectory,
+    AgentMode, EgoState, MapIndex, ObservedAgent, SIMLOG_FORMAT_VERSION, Scenario, SimFailure,
+    SimLog, SimStep, Trajectory,
 };
 use std::panic::{AssertUnwindSafe, catch_unwind};
 
@@ -26,9 +26,11 @@ pub struct SimConfig {
     pub mode: AgentMode,
     /// Shortest accepted planned horizon, s (nuPlan's competition rule: 8 s).
     pub min_horizon_s: f64,
-    /// Ego vehicle.
+    /// Ego vehicle: the one geometry of a run. The controller tracks and integrates with it
+    /// (whatever vehicle `controller` was built with), the reactive agents and the planners
+    /// see it, and every SimLog records it for the metrics and the report.
     pub vehicle: VehicleParameters,
-    /// The controller that executes the plan.
+    /// The controller that executes the plan (its vehicle is replaced by `vehicle`).
     pub controller: EgoController,
     /// Longest wall-clock time the planner may take for one scenario at one step; a scenario
     /// whose planning takes longer fails with the time in its `SimFailure`. `None` (nuPlan's
@@ -51,6 +53,15 @@ pub enum EgoController {
 }
 
 impl EgoController {
+    /// This controller driving `vehicle` (the LQR tracker's and the bicycle model's geometry;
+    /// perfect tracking has none).
+    pub fn with_vehicle(&self, vehicle: &VehicleParameters) -> Self {
+        match self {
+            Self::TwoStage(c) => Self::TwoStage(c.with_vehicle(vehicle)),
+            Self::PerfectTracking => Self::PerfectTracking,
+        }
+    }
+
     /// The next ego state at `next_us`.
     pub fn step(
         &self,
@@ -77,6 +88,11 @@ impl SimConfig {
             controller: EgoController::TwoStage(TwoStageController::nuplan()),
             step_deadline: None,
         }
+    }
+
+    /// These settings with another ego vehicle.
+    pub fn with_vehicle(self, vehicle: VehicleParameters) -> Self {
+        Self { vehicle, ..self }
     }
 }
 
@@ -168,6 +184,7 @@ impl<'a> Run<'a> {
         result: Result<Trajectory, PlannerError>,
         expert: Option<u8>,
         cfg: &SimConfig,
+        controller: &EgoController,
     ) {
         let s = self.ep.scenario;
         let k = s.log_index(it);
@@ -180,7 +197,7 @@ impl<'a> Run<'a> {
         }
         let next_exists = it + 2 < self.iterations;
         let next_ego = if next_exists {
-            match cfg.controller.step(&self.ego, &traj, s.timestamps_us[k + 1]) {
+            match controller.step(&self.ego, &traj, s.timestamps_us[k + 1]) {
                 Ok(e) if e.is_finite() => Some(e),
                 Ok(_) => return self.fail(it, "controller produced a non-finite ego state".into()),
                 Err(e) => return self.fail(it, format!("controller: {e}")),
@@ -207,13 +224,14 @@ impl<'a> Run<'a> {
         }
     }
 
-    fn into_log(self, planner: &str, mode: AgentMode) -> SimLog {
+    fn into_log(self, planner: &str, cfg: &SimConfig) -> SimLog {
         SimLog {
-            format_version: FORMAT_VERSION,
+            format_version: SIMLOG_FORMAT_VERSION,
             scenario_id: self.ep.scenario.id.clone(),
             scenario_type: self.ep.scenario.scenario_type,
             planner: planner.to_string(),
-            mode,
+            mode: cfg.mode,
+            vehicle: cfg.vehicle,
             steps: self.steps,
             failure: self.failure,
         }
@@ -302,6 +320,7 @@ pub fn simulate_batch(
     planner: &mut dyn Planner,
     cfg: &SimConfig,
 ) -> Vec<SimLog> {
+    let controller = cfg.controller.with_vehicle(&cfg.vehicle);
     let mut runs: Vec<Run<'_>> = episodes.par_iter().map(|ep| Run::new(*ep, cfg)).collect();
     let inits: Vec<PlannerInitialization<'_>> = runs
         .iter()
@@ -312,6 +331,7 @@ pub fn simulate_batch(
             map: r.ep.map,
             route_roadblocks: &r.ep.scenario.route.roadblocks,
             mission_goal: r.ep.scenario.mission_goal,
+            vehicle: &cfg.vehicle,
         })
         .collect();
     let init_results = match catch_unwind(AssertUnwindSafe(|| planner.initialize(&inits))) {
@@ -357,6 +377,7 @@ pub fn simulate_batch(
                         traffic_lights: l,
                         scenario: r.ep.scenario,
                         map: r.ep.map,
+                        vehicle: &cfg.vehicle,
                     }
                 })
                 .collect();
@@ -369,17 +390,80 @@ pub fn simulate_batch(
         let expert = planner.expert_index(it);
         runs.par_iter_mut().zip(results.par_iter_mut()).for_each(|(run, res)| {
             if let Some(r) = res.take() {
-                run.advance(it, r, expert, cfg);
+                run.advance(it, r, expert, cfg, &controller);
             }
         });
         it += 1;
     }
     let name = planner.name();
-    runs.into_iter().map(|r| r.into_log(&name, cfg.mode)).collect()
+    runs.into_iter().map(|r| r.into_log(&name, cfg)).collect()
 }
 
 /// Simulates one scenario (builds its map index).
 pub fn simulate(scenario: &Scenario, planner: &mut dyn Planner, cfg: &SimConfig) -> SimLog {
     let map = MapIndex::new(&scenario.map);
     simulate_batch(&[Episode { scenario, map: &map }], planner, cfg).remove(0)
+}
+
+#[cfg(test)]
+#[allow(clippy::unwrap_used, clippy::expect_used)]
+mod tests {
+    use super::*;
+    use crate::planner::planner_fn;
+    use soe_scenario::builder::curved_road_scenario;
+    use soe_scenario::{Pose, TrajectoryPoint};
+
+    const RADIUS: f64 = 30.0;
+
+    /// Plans 8 s at 8 m/s along the road's circle (centre (0, R)) from the ego's angle on it.
+    fn on_circle(inp: &PlannerInput<'_>) -> Result<Trajectory, PlannerError> {
+        let ego = inp.history.current_ego().ok_or_else(|| PlannerError::new("no ego"))?;
+        let phi0 = ego.pose.x.atan2(RADIUS - ego.pose.y);
+        let points = (0..=80)
+            .map(|k| {
+                let phi = phi0 + 8.0 * k as f64 * 0.1 / RADIUS;
+                TrajectoryPoint {
+                    timestamp_us: inp.timestamp_us + k * 100_000,
+                    pose: Pose::new(RADIUS * phi.sin(), RADIUS - RADIUS * phi.cos(), phi),
+                }
+            })
+            .collect();
+        Ok(Trajectory { points })
+    }
+
+    /// A vehicle unlike the Pacifica: twice the wheel base, 3 m longer.
+    fn long_vehicle() -> VehicleParameters {
+        let p = VehicleParameters::pacifica();
+        let front_length = p.front_length + 3.0;
+        VehicleParameters {
+            front_length,
+            length: front_length + p.rear_length,
+            wheel_base: 2.0 * p.wheel_base,
+            ..p
+        }
+    }
+
+    #[test]
+    fn the_configured_vehicle_is_driven_seen_and_recorded() {
+        let s = curved_road_scenario(RADIUS, 8.0, 40.0);
+        let cfg = SimConfig::nuplan(AgentMode::NonReactive);
+        let base = simulate(&s, &mut planner_fn("circle", on_circle), &cfg);
+        let long = long_vehicle();
+        let mut seen = Vec::new();
+        let mut planner = planner_fn("circle", |inp: &PlannerInput<'_>| {
+            seen.push(*inp.vehicle);
+            on_circle(inp)
+        });
+        let other = simulate(&s, &mut planner, &cfg.clone().with_vehicle(long));
+        assert_eq!(base.format_version, SIMLOG_FORMAT_VERSION);
+        assert_eq!(base.vehicle, VehicleParameters::pacifica());
+        assert_eq!(other.vehicle, long);
+        assert!(!seen.is_empty() && seen.iter().all(|v| *v == long));
+        assert_eq!((base.failure.as_ref(), other.failure.as_ref()), (None, None));
+        // The bicycle turns with the configured wheel base: the same curve needs about twice
+        // the steering angle (the controller in `cfg` was built for the Pacifica).
+        let (a, b) = (base.steps.last().unwrap(), other.steps.last().unwrap());
+        let ratio = b.ego.steering_angle / a.ego.steering_angle;
+        assert!((1.8..2.2).contains(&ratio), "steering ratio {ratio}");
+    }
 }

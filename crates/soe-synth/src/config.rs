@@ -185,9 +185,9 @@ impl SynthConfig {
         // The profiles are the files in `data/world/`, compiled in, so that a fresh clone and
         // an installed binary agree and the files stay the documentation of the profiles.
         let text = match name {
-            "tiny" => include_str!("../../../data/world/tiny.ron"),
-            "default" => include_str!("../../../data/world/default.ron"),
-            "paper" => include_str!("../../../data/world/paper.ron"),
+            "tiny" => include_str!("../profiles/world/tiny.ron"),
+            "default" => include_str!("../profiles/world/default.ron"),
+            "paper" => include_str!("../profiles/world/paper.ron"),
             other => {
                 return Err(SynthError::Config(format!(
                     "unknown profile `{other}` (expected tiny, default or paper)"

@@ -12,7 +12,6 @@
 #![deny(missing_docs)]
 
 pub mod config;
-pub mod expert;
 pub mod families;
 pub mod generate;
 pub mod maps;

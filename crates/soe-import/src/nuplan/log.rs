@@ -32,32 +32,6 @@ pub(crate) struct ScenarioLog {
     pub roadblock_ids: Vec<i64>,
 }
 
-/// The devkit's category names to agent types (`raw_mapping['global2local']` then
-/// `local2agent_type`); anything else is an error (a `KeyError` in the devkit).
-pub fn category_type(name: &str) -> Option<AgentType> {
-    Some(match name {
-        "vehicle" => AgentType::Vehicle,
-        "pedestrian" => AgentType::Pedestrian,
-        "bicycle" => AgentType::Bicycle,
-        "traffic_cone" => AgentType::TrafficCone,
-        "barrier" => AgentType::Barrier,
-        "czone_sign" => AgentType::CzoneSign,
-        "generic_object" => AgentType::GenericObject,
-        _ => return None,
-    })
-}
-
-/// `traffic_light_status.status` as the devkit maps it: green, yellow, red, anything else
-/// unknown.
-pub fn light_status(s: &str) -> LightStatus {
-    match s {
-        "green" => LightStatus::Green,
-        "yellow" => LightStatus::Yellow,
-        "red" => LightStatus::Red,
-        _ => LightStatus::Unknown,
-    }
-}
-
 /// The frames of a scenario: `HISTORY_SAMPLES` history frames (every 2nd row before iteration
 /// 0), then the window `[anchor - 3 s, anchor + 12 s]` every 2nd row from its first frame.
 /// `Err` with the reason when the log has too little before or in the window.
@@ -182,15 +156,6 @@ fn read_frames(
     })
 }
 
-/// `scene.roadblock_ids`: space-separated (the devkit splits on " "; commas, which the schema
-/// doc mentions, are accepted too).
-pub fn parse_roadblock_ids(s: &str) -> Result<Vec<i64>, String> {
-    s.split(|c: char| c.is_whitespace() || c == ',')
-        .filter(|t| !t.is_empty())
-        .map(|t| t.parse::<i64>().map_err(|_| format!("'{t}'")))
-        .collect()
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -221,24 +186,5 @@ mod tests {
         let p = scenario_frames(&g, anchor).unwrap();
         assert_eq!(p.len() - HISTORY_SAMPLES, 151, "inclusive ends: 15 s / 0.1 s + 1");
         assert!(scenario_frames(&f, 50 * 50_000).unwrap_err().contains("history"));
-    }
-
-    #[test]
-    fn roadblock_lists() {
-        assert_eq!(parse_roadblock_ids("0 1 2"), Ok(vec![0, 1, 2]));
-        assert_eq!(parse_roadblock_ids(" 5,6  7 "), Ok(vec![5, 6, 7]));
-        assert_eq!(parse_roadblock_ids(""), Ok(vec![]));
-        assert_eq!(parse_roadblock_ids("1 x"), Err("'x'".into()));
-    }
-
-    #[test]
-    fn statuses_and_categories() {
-        assert_eq!(light_status("green"), LightStatus::Green);
-        assert_eq!(light_status("red"), LightStatus::Red);
-        assert_eq!(light_status("yellow"), LightStatus::Yellow);
-        assert_eq!(light_status("unknown"), LightStatus::Unknown);
-        assert_eq!(light_status("off"), LightStatus::Unknown);
-        assert_eq!(category_type("czone_sign"), Some(AgentType::CzoneSign));
-        assert_eq!(category_type("car"), None);
     }
 }

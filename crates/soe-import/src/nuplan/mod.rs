@@ -12,6 +12,7 @@ mod log;
 mod map;
 mod queries;
 mod utm;
+mod values;
 pub mod write;
 
 pub use crop::{Region, RouteRepair, crop, repair_route};
@@ -20,13 +21,11 @@ pub use db::{
 };
 pub use filter::{ScenarioFilter, parse_scenario_filter, read_scenario_filter};
 pub use gpkg::{Geometry, decode as decode_geometry, encode as encode_geometry};
-pub use log::{
-    HISTORY_SAMPLES, SUBSAMPLE_STEP, WINDOW_DURATION_US, WINDOW_OFFSET_US, category_type,
-    light_status, parse_roadblock_ids,
-};
+pub use log::{HISTORY_SAMPLES, SUBSAMPLE_STEP, WINDOW_DURATION_US, WINDOW_OFFSET_US};
 pub use map::{CONNECTOR_ID_OFFSET, NuplanMap, read_map};
 pub use queries::{BoxRow, LightRow, SceneInfo};
 pub use utm::UtmZone;
+pub use values::{category_type, light_status, parse_roadblock_ids};
 
 use crate::error::ImportError;
 use soe_scenario::{FORMAT_VERSION, Route, Scenario, ScenarioType, TrafficLightSeries};

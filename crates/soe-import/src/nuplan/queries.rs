@@ -5,7 +5,7 @@
 //! (`get_mission_goal_for_sensor_data_token_from_db`, `get_roadblock_ids_for_lidarpc_token_from_db`).
 
 use super::db::{Frame, LogDb, hex, quaternion_yaw};
-use super::log::{category_type, light_status, parse_roadblock_ids};
+use super::values::{category_type, light_status, parse_roadblock_ids};
 use crate::error::ImportError;
 use soe_scenario::{AgentState, AgentType, EgoState, LightStatus, Pose};
 use std::collections::HashMap;

@@ -4,19 +4,20 @@
 
 use soe_planners::LogReplayPlanner;
 use soe_scenario::{
-    AgentMode, AgentType, EgoState, FORMAT_VERSION, ObservedAgent, Pose, Scenario, ScenarioType,
-    SimLog, SimStep,
+    AgentMode, AgentType, EgoState, ObservedAgent, Pose, SIMLOG_FORMAT_VERSION, Scenario,
+    ScenarioType, SimLog, SimStep, VehicleParameters,
 };
 use soe_sim::{EgoController, SimConfig, simulate};
 
 /// A SimLog holding these ego states and observations (no trajectories).
 pub fn log_of(id: &str, ego: &[EgoState], agents: &[Vec<ObservedAgent>]) -> SimLog {
     SimLog {
-        format_version: FORMAT_VERSION,
+        format_version: SIMLOG_FORMAT_VERSION,
         scenario_id: id.to_string(),
         scenario_type: ScenarioType::Other,
         planner: "test".into(),
         mode: AgentMode::NonReactive,
+        vehicle: VehicleParameters::pacifica(),
         steps: ego
             .iter()
             .enumerate()

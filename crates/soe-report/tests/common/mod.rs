@@ -1,14 +1,19 @@
 //! A small pipeline run built in code for the report's tests (and the dev_traces example):
 //! builder scenarios simulated with IDM (expert a), log replay (expert b) and SoE of the two,
-//! scored with soe-metrics; results.json's aggregates are means of those scores, its other
-//! numbers derived from them, so that the tests compare the page with computed values. The
+//! scored with soe-metrics; results.json (written through soe-results' types, the schema the
+//! pipeline writes) holds means of those scores and numbers derived from them, so that the tests compare the page with computed values. The
 //! run has traces of both modes and the three `--with` experiments (triples, ablation,
 //! robustness), their numbers derived from the same scores.
 #![allow(clippy::unwrap_used, dead_code)]
 
-use serde_json::{Value, json};
+use serde_json::json;
 use soe_compose::{Schedule, SoePlanner};
 use soe_planners::{IdmPlanner, LogReplayPlanner};
+use soe_report::results::{
+    Ablation, EpochRow, FailureRow, FailureSets, FailureTable, Interval, MatrixStats, PairStat,
+    PairedTest, PipelineConfig, PlannerResults, Results, Robustness, RunResult, ScoreCsvRow,
+    SweepRow, TableRow, TripleRow,
+};
 use soe_report::{Trace, TraceSet, trace::TRACE_VERSION};
 use soe_scenario::{AgentMode, MapIndex, Scenario, ScenarioType, builder};
 use soe_sim::{Planner, SimConfig, simulate};
@@ -76,9 +81,7 @@ pub fn write_run(dir: &Path, traces: bool) -> Vec<Scenario> {
         soe_scenario::save_scenario(s, &dir.join("data/test").join(format!("{}.ron", s.id)))
             .unwrap();
     }
-    let mut csv = String::from(
-        "planner,policy,split,mode,scenario,family,score,sim_failed,sim_failure_reason\n",
-    );
+    let mut csv = csv::Writer::from_writer(Vec::new());
     // role -> "test-<mode>" -> per-scenario scores
     let mut means = std::collections::BTreeMap::<(&str, String), Vec<f64>>::new();
     for role in ["a", "b", "soe"] {
@@ -92,15 +95,9 @@ pub fn write_run(dir: &Path, traces: bool) -> Vec<Scenario> {
             for s in &scen {
                 let log = simulate(s, planner(role).as_mut(), &SimConfig::nuplan(mode));
                 let sc = soe_metrics::score_scenario(&log, s, &MapIndex::new(&s.map));
-                csv += &format!(
-                    "{PLANNER},\"{}\",test,{},{},{},{},{},\n",
-                    policy(role),
-                    mode.short(),
-                    s.id,
-                    s.scenario_type.name(),
-                    sc.score,
-                    log.failure.is_some()
-                );
+                let row = soe_metrics::ScoreRow::from(&sc);
+                csv.serialize(ScoreCsvRow::of(PLANNER, policy(role), "test", mode.short(), &row))
+                    .unwrap();
                 means.entry((role, format!("test-{}", mode.short()))).or_default().push(sc.score);
                 set.traces.push(Trace::from_log(&log, policy(role)));
             }
@@ -111,67 +108,148 @@ pub fn write_run(dir: &Path, traces: bool) -> Vec<Scenario> {
             }
         }
     }
-    std::fs::write(dir.join("scores.csv"), csv).unwrap();
+    std::fs::write(dir.join("scores.csv"), csv.into_inner().unwrap()).unwrap();
     let mean = |role: &str, key: &str| {
         let v = &means[&(role, key.to_string())];
         v.iter().sum::<f64>() / v.len() as f64
     };
-    let row = |kind: &str, role: &str| {
-        json!({"kind": kind, "planner": policy(role),
-               "scores": {"test-nr": mean(role, "test-nr"), "test-r": mean(role, "test-r")}})
+    let row = |kind: &str, role: &str| TableRow {
+        kind: kind.into(),
+        planner: policy(role).into(),
+        scores: [("test-nr", mean(role, "test-nr")), ("test-r", mean(role, "test-r"))]
+            .into_iter()
+            .map(|(k, v)| (k.to_string(), v))
+            .collect(),
+        ms_per_step: None,
     };
     let (fa, fb, fs) = (mean("a", "test-nr"), mean("b", "test-nr"), mean("soe", "test-nr"));
     let matrix = vec![vec![fa, fs], vec![(fs + fb) / 2.0, fb]];
     let diag = (fa + fb) / 2.0;
     let lambda = (fs + (fs + fb) / 2.0) / 2.0 - diag;
-    let ci = |v: f64| json!({"lo": v - 0.0123, "hi": v + 0.0456, "level": 0.95});
+    let ci = |v: f64| Interval { lo: v - 0.0123, hi: v + 0.0456, level: 0.95 };
     let theta01 = fs - fa.max(fb);
     let theta10 = (fs + fb) / 2.0 - fa.max(fb);
-    let stats = json!({"lambda": lambda, "lambda_ci": ci(lambda),
-                      "pairs": [{"a": 0, "b": 1, "score": fs, "theta": theta01, "theta_ci": ci(theta01)},
-                                {"a": 1, "b": 0, "score": (fs + fb) / 2.0, "theta": theta10, "theta_ci": ci(theta10)}],
-                      "best": 0, "better_expert": if fa >= fb { 0 } else { 1 },
-                      "best_vs_better_expert": {"n": scen.len(), "mean_diff": theta01, "ci": ci(theta01), "p_value": 0.5, "wins": 1, "losses": 1, "ties": 2}});
-    let triples = json!([
-        {"experts": [A, B, SOE], "score": fs, "theta": theta01},
-        {"experts": [B, A, SOE], "score": (fs + fb) / 2.0, "theta": theta10}]);
-    let ablation =
-        json!({"names": ["raster-s0e1", "raster-s0e2"], "matrix": matrix, "stats": stats});
-    let robustness = json!({"train_val_choice": [A, B], "train_val_score": fs,
-        "test_score_train_val_selected": fs * 0.98, "val_choice": [B, A],
-        "test_score_val_selected": (fs + fb) / 2.0, "train_val_names": [A, B], "train_val_matrix": matrix});
-    let families: Value = scen
-        .iter()
-        .map(|s| (s.scenario_type.name().to_string(), json!(fa * 0.5)))
-        .collect::<serde_json::Map<_, _>>()
-        .into();
-    let results = json!({
-        "schema": "soe-results", "version": 1, "profile": "fixture", "world_hash": "0123abcd",
-        "generator_version": "builder",
-        "config": {"seeds": 2, "select_split": "test", "select_mode": "nr", "period": 2, "curve_seeds": 0,
-                   "test_splits": ["test"], "baselines": ["log"], "n_sweep": [2, 3]},
-        "planners": {PLANNER: {
-            "runs": [
-                {"seed": 0, "best": A, "epochs": [
-                    {"epoch": 1, "train_loss": 1.0, "val_loss": 1.0, "val_ade": 1.0, "val_ols": fa * 0.9, "cl_select": fa * 0.8, "cl_other": null},
-                    {"epoch": 2, "train_loss": 0.5, "val_loss": 0.5, "val_ade": 0.5, "val_ols": fa * 0.95, "cl_select": fa, "cl_other": null}]},
-                {"seed": 1, "best": B, "epochs": [
-                    {"epoch": 1, "train_loss": 1.0, "val_loss": 1.0, "val_ade": 1.0, "val_ols": fb * 0.9, "cl_select": fb, "cl_other": null}]}],
-            "models": [A, B], "select_split": "test", "select_mode": "nr",
-            "matrix": matrix,
-            "stats": stats,
-            "chosen": SOE, "single_best": if fa >= fb { A } else { B },
-            "table": [row("soe", "soe"), row("expert a", "a"), row("expert b", "b")],
-            "per_family": {A: families.clone(), B: families},
-            "seed_failure_overlap": [[1.0, 0.25], [0.25, 1.0]],
-            "failure_sets": [{"split": "test", "mode": "nr", "table": {"rows": [
-                {"set": "both", "scenarios": 1, "soe_fails": 1, "mean_a": 0.0, "mean_b": 0.0, "mean_soe": 0.0, "ids": []},
-                {"set": "neither", "scenarios": scen.len() - 1, "soe_fails": 0, "mean_a": fa, "mean_b": fb, "mean_soe": fs, "ids": []}]}}],
-            "n_sweep": [{"n": 2, "score": fs, "theta": theta01, "lambda": null}, {"n": 3, "score": fs * 0.99, "theta": theta01 - 0.01, "lambda": null}],
-            "triples": triples, "ablation": ablation, "robustness": robustness
-        }},
-        "baselines": [{"kind": "rule-based", "planner": "log", "scores": {"test-nr": fb, "test-r": mean("b", "test-r")}}]
-    });
+    let stats = MatrixStats {
+        lambda,
+        lambda_ci: Some(ci(lambda)),
+        pairs: vec![
+            PairStat { a: 0, b: 1, score: fs, theta: theta01, theta_ci: Some(ci(theta01)) },
+            PairStat {
+                a: 1,
+                b: 0,
+                score: (fs + fb) / 2.0,
+                theta: theta10,
+                theta_ci: Some(ci(theta10)),
+            },
+        ],
+        best: 0,
+        better_expert: if fa >= fb { 0 } else { 1 },
+        best_vs_better_expert: Some(PairedTest {
+            n: scen.len(),
+            mean_diff: theta01,
+            ci: ci(theta01),
+            p_value: 0.5,
+            wins: 1,
+            losses: 1,
+            ties: 2,
+        }),
+    };
+    let names = vec![A.to_string(), B.to_string()];
+    let triples = vec![
+        TripleRow { experts: vec![A.into(), B.into(), SOE.into()], score: fs, theta: theta01 },
+        TripleRow {
+            experts: vec![B.into(), A.into(), SOE.into()],
+            score: (fs + fb) / 2.0,
+            theta: theta10,
+        },
+    ];
+    let ablation = Ablation {
+        names: vec!["raster-s0e1".into(), "raster-s0e2".into()],
+        matrix: matrix.clone(),
+        stats: stats.clone(),
+    };
+    let robustness = Robustness {
+        train_val_choice: (A.into(), B.into()),
+        train_val_score: fs,
+        test_score_train_val_selected: fs * 0.98,
+        val_choice: (B.into(), A.into()),
+        test_score_val_selected: (fs + fb) / 2.0,
+        train_val_names: names.clone(),
+        train_val_matrix: matrix.clone(),
+    };
+    let families: std::collections::BTreeMap<String, f64> =
+        scen.iter().map(|s| (s.scenario_type.name().to_string(), fa * 0.5)).collect();
+    let epoch = |epoch: usize, loss: f64, ols: f64, cl: f64| EpochRow {
+        epoch,
+        train_loss: loss,
+        val_loss: loss,
+        val_ade: loss,
+        val_ols: ols,
+        cl_select: cl,
+        cl_other: None,
+        val_nr: None,
+        val_r: None,
+    };
+    let fail_row =
+        |set: &str, scenarios: usize, soe_fails: usize, a: f64, b: f64, s: f64| FailureRow {
+            set: set.into(),
+            scenarios,
+            soe_fails,
+            mean_a: a,
+            mean_b: b,
+            mean_soe: s,
+            ids: vec![],
+        };
+    let mut config = PipelineConfig::profile("tiny").unwrap();
+    config.select_split = "test".into();
+    config.test_splits = vec!["test".into()];
+    config.baselines = vec!["log".into()];
+    config.transfer_split = None;
+    let planner_results = PlannerResults {
+        runs: vec![
+            RunResult {
+                seed: 0,
+                best: A.into(),
+                epochs: vec![epoch(1, 1.0, fa * 0.9, fa * 0.8), epoch(2, 0.5, fa * 0.95, fa)],
+            },
+            RunResult { seed: 1, best: B.into(), epochs: vec![epoch(1, 1.0, fb * 0.9, fb)] },
+        ],
+        models: names.clone(),
+        select_split: "test".into(),
+        select_mode: "nr".into(),
+        matrix: matrix.clone(),
+        stats,
+        chosen: SOE.into(),
+        single_best: if fa >= fb { A } else { B }.into(),
+        table: vec![row("soe", "soe"), row("expert a", "a"), row("expert b", "b")],
+        per_family: [(A.to_string(), families.clone()), (B.to_string(), families)]
+            .into_iter()
+            .collect(),
+        seed_failure_overlap: vec![vec![1.0, 0.25], vec![0.25, 1.0]],
+        failure_sets: vec![FailureTable {
+            split: "test".into(),
+            mode: "nr".into(),
+            table: FailureSets {
+                rows: vec![
+                    fail_row("both", 1, 1, 0.0, 0.0, 0.0),
+                    fail_row("neither", scen.len() - 1, 0, fa, fb, fs),
+                ],
+            },
+        }],
+        n_sweep: vec![
+            SweepRow { n: 2, score: fs, theta: theta01, lambda: None },
+            SweepRow { n: 3, score: fs * 0.99, theta: theta01 - 0.01, lambda: None },
+        ],
+        triples: Some(triples),
+        ablation: Some(ablation),
+        robustness: Some(robustness),
+        transfer: None,
+    };
+    let mut results = Results::new("fixture", "0123abcd", "builder", config);
+    results.planners.insert(PLANNER.into(), planner_results);
+    let mut baseline = row("rule-based", "b");
+    baseline.planner = "log".into();
+    results.baselines = vec![baseline];
     std::fs::write(dir.join("results.json"), serde_json::to_string_pretty(&results).unwrap())
         .unwrap();
     let timings = json!({PLANNER: {A: 0.5, B: 0.25, SOE: 0.375}, "baselines": {"log": 0.25}});

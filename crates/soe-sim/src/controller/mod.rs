@@ -95,6 +95,15 @@ impl TwoStageController {
         Self { tracker: LqrTracker::nuplan(), model: KinematicBicycle::nuplan() }
     }
 
+    /// This controller for `vehicle`: the tracker's and the motion model's geometry, so that
+    /// the two never disagree with the vehicle a run records.
+    pub fn with_vehicle(&self, vehicle: &crate::vehicle::VehicleParameters) -> Self {
+        let mut c = *self;
+        c.tracker.vehicle = *vehicle;
+        c.model.vehicle = *vehicle;
+        c
+    }
+
     /// One simulation step: tracks `traj` from `state` and propagates to
     /// `next_timestamp_us`, with `dt` the difference of the time stamps (as the devkit's
     /// `update_state`). The result carries exactly `next_timestamp_us`.
@@ -141,7 +150,6 @@ impl TwoStageController {
 #[allow(clippy::unwrap_used, clippy::expect_used)]
 mod tests {
     use super::*;
-    use crate::vehicle::VehicleParameters;
     use proptest::prelude::*;
     use soe_scenario::TrajectoryPoint;
     use soe_scenario::geometry::Pose;
@@ -225,7 +233,7 @@ mod tests {
     #[test]
     fn circular_reference_keeps_the_lateral_error_bounded() {
         let (radius, v) = (50.0, 8.0);
-        let wheel_base = VehicleParameters::pacifica().wheel_base;
+        let wheel_base = TwoStageController::nuplan().model.vehicle.wheel_base;
         let on_circle = move |t: f64| {
             let phi = v * t / radius;
             Pose::new(radius * phi.sin(), radius - radius * phi.cos(), phi)
@@ -250,7 +258,7 @@ mod tests {
     /// scenarios above (101 and 151 steps): the final (x, y, heading, v, a, delta, omega).
     #[test]
     fn matches_the_devkit_transcription() {
-        let wheel_base = VehicleParameters::pacifica().wheel_base;
+        let wheel_base = TwoStageController::nuplan().model.vehicle.wheel_base;
         let check = |s: &EgoState, want: [f64; 7]| {
             let got = [
                 s.pose.x,

@@ -3,10 +3,10 @@
 
 use super::{FamilyParams, MIN_T0, Setup, attempt, brisk, dense, ego_world, vehicle_bodies};
 use crate::SynthError;
-use crate::expert::ExpertStyle;
 use crate::maps::junction::{JunctionOpts, build_junction, random_junction_spec};
 use crate::maps::{Layout, Movement, SynthMap};
 use crate::rng::Rng;
+use crate::world::expert::ExpertStyle;
 use crate::world::signals::SignalPlan;
 use crate::world::spawn::TrafficSpec;
 use crate::world::{EGO, World};

@@ -16,11 +16,11 @@ pub use road::*;
 
 use crate::SynthError;
 use crate::config::Shift;
-use crate::expert::{Expert, ExpertStyle};
 use crate::maps::SynthMap;
 use crate::record::{check_expert, check_replay, to_scenario};
 use crate::rng::Rng;
 use crate::world::bodies::Body;
+use crate::world::expert::{Expert, ExpertStyle};
 use crate::world::net::Net;
 use crate::world::signals::SignalPlan;
 use crate::world::spawn::{TrafficSpec, populate};

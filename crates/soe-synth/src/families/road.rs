@@ -6,10 +6,10 @@ use super::{
     ego_lead, ego_world,
 };
 use crate::SynthError;
-use crate::expert::{ExpertStyle, LaneChangeRequest};
 use crate::maps::road::{Curvy, RoadOpts, RoadSpec, build_road, random_road_spec};
 use crate::maps::{Layout, SynthMap, is_pudo_roadblock};
 use crate::rng::Rng;
+use crate::world::expert::{ExpertStyle, LaneChangeRequest};
 use crate::world::signals::SignalPlan;
 use crate::world::spawn::{TrafficSpec, try_add};
 use crate::world::vehicles::{Kind, Script};

@@ -6,6 +6,7 @@
 //! and the family tries a fresh draw.
 
 pub mod bodies;
+pub mod expert;
 pub mod net;
 pub mod path;
 pub mod peds;
@@ -13,9 +14,9 @@ pub mod signals;
 pub mod spawn;
 pub mod vehicles;
 
-use crate::expert::Expert;
 use crate::rng::Rng;
 use bodies::{Body, Who, travel_time};
+use expert::Expert;
 use net::{Conflict, Net};
 use path::Path;
 use peds::{PedState, Pedestrian};

@@ -1,12 +1,12 @@
 //! What the pipeline does on a profile: m, the selection split and mode, the experiments.
-//! Profiles are built in; `--config FILE.ron` replaces them (unknown keys are errors).
+//! It is part of results.json, so it lives with the schema; reading a `--config` file and the
+//! checks that need the world's split names are soe-pipeline's.
 
-use anyhow::{Context, Result, bail};
+use crate::ResultsError;
 use serde::{Deserialize, Serialize};
 use soe_compose::StatsConfig;
-use std::path::Path;
 
-/// The pipeline's settings (everything but training, see `crate::train::train_profile`).
+/// The pipeline's settings (everything but training, which soe-models' `TrainProfile` holds).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct PipelineConfig {
@@ -56,7 +56,7 @@ pub struct PipelineConfig {
 
 impl PipelineConfig {
     /// A built-in profile.
-    pub fn profile(name: &str) -> Result<Self> {
+    pub fn profile(name: &str) -> Result<Self, ResultsError> {
         let base = Self {
             seeds: 4,
             select_split: "train-val".into(),
@@ -96,44 +96,7 @@ impl PipelineConfig {
                 val_curve_seeds: 2,
                 ..base
             },
-            other => bail!("unknown profile '{other}' (tiny, default, paper)"),
+            other => return Err(ResultsError::UnknownProfile(other.to_string())),
         })
-    }
-
-    /// Reads a RON config file.
-    pub fn from_file(path: &Path) -> Result<Self> {
-        let text = std::fs::read_to_string(path)
-            .with_context(|| format!("{}: cannot read", path.display()))?;
-        let c: Self =
-            ron::from_str(&text).map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
-        c.validate().with_context(|| format!("{}", path.display()))?;
-        Ok(c)
-    }
-
-    /// Values serde cannot check.
-    pub fn validate(&self) -> Result<()> {
-        let split_ok = |s: &str| soe_synth::Split::from_name(s).is_some();
-        if self.seeds < 2 {
-            bail!("seeds = {}: SoE needs at least 2 runs", self.seeds);
-        }
-        if !split_ok(&self.select_split) {
-            bail!("select_split `{}` is not a split", self.select_split);
-        }
-        if let Some(s) = self.transfer_split.as_deref().filter(|s| !split_ok(s)) {
-            bail!("transfer_split `{s}` is not a split");
-        }
-        if let Some(s) = self.test_splits.iter().find(|s| !split_ok(s)) {
-            bail!("test_splits: `{s}` is not a split");
-        }
-        if !["nr", "r"].contains(&self.select_mode.as_str()) {
-            bail!("select_mode `{}` must be nr or r", self.select_mode);
-        }
-        if self.period < 2 || self.n_sweep.iter().any(|n| *n < 2) {
-            bail!("periods must be at least 2");
-        }
-        if self.batch == 0 {
-            bail!("batch must be positive");
-        }
-        Ok(())
     }
 }

@@ -1,14 +1,14 @@
 //! Per planner: select, compose, test and the paper's experiments, from work items.
 
-use super::cache::{Checkpoint, Item, Policy, Record};
-use super::results::{
+use crate::cache::{Checkpoint, Item, Policy, Record};
+use crate::error::{Context, Result};
+use crate::stages::{Ctx, TrainedRun, matrix_stage, mode_of, select_stage};
+use soe_compose::{FailureSets, Schedule, ScoreMatrix};
+use soe_models::PlannerKind;
+use soe_results::{
     Ablation, EpochRow, FailureTable, PlannerResults, Robustness, RunResult, SweepRow, TableRow,
     Transfer, TripleRow,
 };
-use super::{Ctx, TrainedRun, matrix_stage, mode_of, select_stage};
-use crate::train::Learned;
-use anyhow::{Context, Result};
-use soe_compose::{FailureSets, Schedule, ScoreMatrix};
 use soe_scenario::AgentMode;
 use std::collections::BTreeMap;
 
@@ -62,8 +62,13 @@ fn link_or_copy(from: &std::path::Path, to: &std::path::Path) -> Result<()> {
     std::fs::rename(&tmp, to).with_context(|| format!("{}: cannot write", to.display()))
 }
 
-pub fn planner_results(ctx: &mut Ctx, p: Learned, runs: &[TrainedRun]) -> Result<PlannerResults> {
-    let name = p.kind().name();
+/// The planner's results and the records of its test evaluations (the rows of scores.csv).
+pub(crate) fn planner_results(
+    ctx: &mut Ctx<'_>,
+    p: PlannerKind,
+    runs: &[TrainedRun],
+) -> Result<(PlannerResults, Vec<Record>)> {
+    let name = p.name();
     let cfg = ctx.cfg.clone();
     let (sel_split, sel_mode) = (cfg.select_split.as_str(), mode_of(&cfg.select_mode));
 
@@ -297,7 +302,7 @@ pub fn planner_results(ctx: &mut Ctx, p: Learned, runs: &[TrainedRun]) -> Result
     // distribution) against the pair chosen on val itself (the paper's best case), both
     // scored on val
     let robustness = if cfg.selection_robustness {
-        let choose = |ctx: &mut Ctx, split: &str| -> Result<(Vec<Checkpoint>, ScoreMatrix)> {
+        let choose = |ctx: &mut Ctx<'_>, split: &str| -> Result<(Vec<Checkpoint>, ScoreMatrix)> {
             if split == sel_split {
                 return Ok((models.clone(), matrix.clone()));
             }
@@ -335,7 +340,7 @@ pub fn planner_results(ctx: &mut Ctx, p: Learned, runs: &[TrainedRun]) -> Result
         None
     };
 
-    Ok(PlannerResults {
+    let results = PlannerResults {
         runs: run_results,
         models: models.iter().map(|c| c.name.clone()).collect(),
         select_split: sel_split.to_string(),
@@ -353,11 +358,12 @@ pub fn planner_results(ctx: &mut Ctx, p: Learned, runs: &[TrainedRun]) -> Result
         ablation,
         robustness,
         transfer,
-        records: test_records,
-    })
+    };
+    Ok((results, test_records))
 }
 
-pub fn baselines(ctx: &mut Ctx) -> Result<Vec<TableRow>> {
+/// The rule-based baselines' Table-1 rows.
+pub(crate) fn baselines(ctx: &mut Ctx<'_>) -> Result<Vec<TableRow>> {
     let cfg = ctx.cfg.clone();
     let mut items = Vec::new();
     for b in &cfg.baselines {

@@ -5,7 +5,7 @@
 //! mode, the batch size and the evaluation code version. A record on disk under its key is
 //! reused; so an interrupted pipeline resumes, and shard outputs merge by copying files.
 
-use anyhow::{Context, Result, bail};
+use crate::error::{Context, Result, bail};
 use serde::{Deserialize, Serialize};
 use soe_compose::{Schedule, SoePlanner};
 use soe_eval::{EvalConfig, ScenarioSet};
@@ -241,6 +241,7 @@ impl Planner for Timed {
 pub const RESIDENT_SPLIT_BYTES: u64 = 512 << 20;
 
 /// The store of records and timings under `runs/P/eval`.
+#[derive(Debug)]
 pub struct Store {
     /// Folder.
     pub dir: PathBuf,

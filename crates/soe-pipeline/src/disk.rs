@@ -5,9 +5,9 @@
 //! The per-item sizes are measured on the default profile (`du` of `runs/default`) and rounded
 //! up; the estimate counts only what is still missing (a resumed run needs less).
 
-use super::config::PipelineConfig;
-use anyhow::{Context, Result, bail};
+use crate::error::{Context, Result, bail};
 use soe_models::TrainProfile;
+use soe_results::PipelineConfig;
 use soe_scenario::ScenarioType;
 use soe_synth::{Split, SynthConfig};
 use std::path::Path;
@@ -121,7 +121,7 @@ mod tests {
     use super::*;
 
     fn tp(profile: &str) -> TrainProfile {
-        crate::train::train_profile(profile, None).unwrap()
+        crate::settings::train_profile(profile, None).unwrap()
     }
 
     #[test]
