@@ -6,6 +6,7 @@ use crate::FeatureError;
 use crate::frame::EgoFrame;
 use crate::scene::{LogObservations, SceneView};
 use serde::{Deserialize, Serialize};
+use soe_scenario::hash::SplitMix64;
 use soe_scenario::shapes::ConvexShape;
 use soe_scenario::{EgoState, MapIndex, Point, Scenario, VehicleParameters};
 
@@ -62,24 +63,20 @@ pub struct TrainingSample {
 
 /// A tiny deterministic generator (SplitMix64) so that augmentation depends only on the seed.
 #[derive(Debug, Clone)]
-pub struct SampleRng(u64);
+pub struct SampleRng(SplitMix64);
 
 impl SampleRng {
     /// From a seed.
     pub fn new(seed: u64) -> Self {
-        Self(seed)
+        Self(SplitMix64::new(seed))
     }
     /// Next u64.
     pub fn next_u64(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
+        self.0.next_u64()
     }
     /// Uniform in [0, 1).
     pub fn unit(&mut self) -> f64 {
-        (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64
+        self.0.unit()
     }
     /// Uniform in [-h, h].
     pub fn sym(&mut self, h: f64) -> f64 {

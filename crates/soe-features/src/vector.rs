@@ -11,9 +11,7 @@ use crate::FeatureError;
 use crate::frame::EgoFrame;
 use crate::scene::SceneView;
 use serde::{Deserialize, Serialize};
-use soe_scenario::geometry::{
-    Point, cumulative_lengths, distance_to_polygon, interpolate_polyline,
-};
+use soe_scenario::geometry::{Point, distance_to_polygon, resample_polyline};
 use soe_scenario::{AgentType, Layer, LightStatus, ObservedAgent, VehicleParameters};
 
 /// Sizes of the vector features.
@@ -107,9 +105,7 @@ fn light_code(s: Option<LightStatus>) -> i64 {
 
 /// Resamples a polyline to `n + 1` points equally spaced by arc length.
 pub fn resample(pts: &[Point], n: usize) -> Vec<Point> {
-    let cum = cumulative_lengths(pts);
-    let total = cum.last().copied().unwrap_or(0.0);
-    (0..=n).map(|k| interpolate_polyline(pts, &cum, total * k as f64 / n as f64).point()).collect()
+    resample_polyline(pts, n)
 }
 
 /// Per-step state of one agent row: position, velocity, heading (ego frame), size.

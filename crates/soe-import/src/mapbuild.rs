@@ -4,7 +4,7 @@
 //! entries.
 
 use crate::error::ImportError;
-use soe_scenario::geometry::{Point, cumulative_lengths, interpolate_polyline};
+use soe_scenario::geometry::{Point, polyline_length, resample_polyline};
 use soe_scenario::shapes::ConvexShape;
 use soe_scenario::{
     Crosswalk, Intersection, IntersectionType, Lane, LaneConnector, LaneId, LightStatus, Map,
@@ -56,21 +56,12 @@ pub(crate) fn dedup(pts: &[Point]) -> Vec<Point> {
     out
 }
 
-/// `n` points evenly spaced in arc length along a polyline.
-fn resample(pts: &[Point], n: usize) -> Vec<Point> {
-    let cum = cumulative_lengths(pts);
-    let total = cum.last().copied().unwrap_or(0.0);
-    (0..n)
-        .map(|i| interpolate_polyline(pts, &cum, total * i as f64 / (n - 1) as f64).point())
-        .collect()
-}
-
 /// The midline of two boundaries, each resampled to the same number of points by arc-length
 /// fraction (as av2's `compute_midpoint_line`), about one point per metre.
 pub(crate) fn midline(left: &[Point], right: &[Point]) -> Vec<Point> {
-    let len = |p: &[Point]| cumulative_lengths(p).last().copied().unwrap_or(0.0);
-    let n = ((len(left).max(len(right))).ceil() as usize + 1).clamp(2, 400);
-    let (l, r) = (resample(left, n), resample(right, n));
+    let n = ((polyline_length(left).max(polyline_length(right))).ceil() as usize + 1).clamp(2, 400);
+    // `n` points: `n - 1` equal stretches.
+    let (l, r) = (resample_polyline(left, n - 1), resample_polyline(right, n - 1));
     l.iter().zip(&r).map(|(a, b)| (*a + *b) * 0.5).collect()
 }
 

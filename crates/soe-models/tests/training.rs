@@ -54,9 +54,7 @@ fn bytes(run: &std::path::Path, epoch: usize) -> Vec<(String, usize, u64)> {
         .iter()
         .map(|f| {
             let b = std::fs::read(epoch_dir(run, epoch).join(f)).unwrap();
-            let h = b.iter().fold(0xcbf2_9ce4_8422_2325u64, |h, x| {
-                (h ^ u64::from(*x)).wrapping_mul(0x100_0000_01b3)
-            });
+            let h = soe_scenario::hash::fnv1a(&b);
             (f.to_string(), b.len(), h)
         })
         .collect()

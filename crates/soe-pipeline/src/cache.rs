@@ -21,12 +21,9 @@ pub const EVAL_VERSION: u32 = 1;
 
 /// FNV-1a, 64 bit: stable across platforms and releases (std's hashers are not).
 pub fn fnv1a(bytes: &[u8], seed: u64) -> u64 {
-    let mut h = 0xcbf2_9ce4_8422_2325u64 ^ seed;
-    for b in bytes {
-        h ^= u64::from(*b);
-        h = h.wrapping_mul(0x0100_0000_01b3);
-    }
-    h
+    let mut h = soe_scenario::hash::Fnv1a::with_seed(seed);
+    h.write(bytes);
+    h.finish()
 }
 
 /// A 128-bit hex key of some bytes (two FNV lanes).

@@ -268,6 +268,59 @@ pub fn interpolate_polyline(pts: &[Point], cum: &[f64], s: f64) -> Pose {
     Pose::new(p.x, p.y, d.y.atan2(d.x))
 }
 
+/// Total arc length of a polyline (0 for fewer than two vertices).
+pub fn polyline_length(pts: &[Point]) -> f64 {
+    cumulative_lengths(pts).last().copied().unwrap_or(0.0)
+}
+
+/// Resamples a polyline to `segments + 1` points equally spaced by arc length (both ends
+/// included): point `k` at `total * k / segments`.
+pub fn resample_polyline(pts: &[Point], segments: usize) -> Vec<Point> {
+    let cum = cumulative_lengths(pts);
+    let total = cum.last().copied().unwrap_or(0.0);
+    (0..=segments)
+        .map(|k| interpolate_polyline(pts, &cum, total * k as f64 / segments as f64).point())
+        .collect()
+}
+
+/// An arc-length parameterised polyline: its vertices and the cumulative arc length at each.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Polyline {
+    /// Vertices.
+    pub pts: Vec<Point>,
+    /// Cumulative arc length at each vertex ([`cumulative_lengths`]).
+    pub cum: Vec<f64>,
+}
+
+impl Polyline {
+    /// The polyline through `pts` (kept as given).
+    pub fn new(pts: Vec<Point>) -> Self {
+        let cum = cumulative_lengths(&pts);
+        Self { pts, cum }
+    }
+    /// Total length, m (0 when empty).
+    pub fn length(&self) -> f64 {
+        self.cum.last().copied().unwrap_or(0.0)
+    }
+    /// Pose at arc length `s` ([`interpolate_polyline`]: clamped, segment heading).
+    pub fn pose_at(&self, s: f64) -> Pose {
+        interpolate_polyline(&self.pts, &self.cum, s)
+    }
+    /// The sub-polyline between arc lengths `s0 <= s1` (clamped): the two end points and the
+    /// vertices strictly between them.
+    pub fn slice(&self, s0: f64, s1: f64) -> Vec<Point> {
+        let total = self.length();
+        let (s0, s1) = (s0.clamp(0.0, total), s1.clamp(0.0, total));
+        let a = self.cum.partition_point(|&c| c <= s0);
+        let b = self.cum.partition_point(|&c| c < s1).max(a);
+        let mut out = Vec::with_capacity(b - a + 2);
+        out.push(self.pose_at(s0).point());
+        out.extend_from_slice(&self.pts[a..b]);
+        out.push(self.pose_at(s1).point());
+        out
+    }
+}
+
 /// Even-odd point-in-polygon test (ring given without the closing vertex).
 pub fn point_in_polygon(poly: &[Point], p: Point) -> bool {
     let n = poly.len();

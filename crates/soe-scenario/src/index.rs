@@ -8,7 +8,7 @@ use crate::geometry::{
     Point, Pose, Projection, bounds, cumulative_lengths, distance_to_polygon, interpolate_polyline,
     point_in_polygon, project_on_polyline,
 };
-use crate::map::{LaneId, Map, ObjectId, Polygon, RoadblockId, TurnType};
+use crate::map::{LaneId, LaneRef, Map, ObjectId, Polygon, RoadblockId, TurnType};
 use rstar::primitives::{GeomWithData, Line, Rectangle};
 use rstar::{AABB, RTree};
 use std::collections::HashMap;
@@ -162,14 +162,8 @@ impl MapIndex {
     /// Builds the index. Dangling references are skipped (validate first to report them).
     pub fn new(map: &Map) -> Self {
         let mut by_id = HashMap::new();
-        for (i, id) in map
-            .lanes
-            .iter()
-            .map(|l| l.id)
-            .chain(map.lane_connectors.iter().map(|l| l.id))
-            .enumerate()
-        {
-            by_id.insert(id, i);
+        for (i, (_, l)) in map.lanes_and_connectors().enumerate() {
+            by_id.insert(l.id(), i);
         }
         let stop_idx: HashMap<ObjectId, usize> =
             map.stop_lines.iter().enumerate().map(|(i, s)| (s.id, i)).collect();
@@ -181,40 +175,40 @@ impl MapIndex {
             p
         };
         let mut segments = Vec::with_capacity(by_id.len());
-        for l in &map.lanes {
+        for (_, l) in map.lanes_and_connectors() {
+            let neighbor = |n: Option<LaneId>| n.and_then(|n| by_id.get(&n).copied());
+            let (left_neighbor, right_neighbor, turn_type, has_traffic_light, stop_lines) = match l
+            {
+                LaneRef::Lane(l) => (
+                    neighbor(l.left_neighbor),
+                    neighbor(l.right_neighbor),
+                    TurnType::Straight,
+                    false,
+                    Vec::new(),
+                ),
+                LaneRef::Connector(l) => (
+                    None,
+                    None,
+                    l.turn_type,
+                    l.has_traffic_light,
+                    l.stop_lines.iter().filter_map(|s| stop_idx.get(s).copied()).collect(),
+                ),
+            };
             segments.push(Segment {
-                id: l.id,
-                is_connector: false,
-                roadblock: l.roadblock,
-                cum: cumulative_lengths(&l.centerline),
-                centerline: l.centerline.clone(),
-                polygon: polygon_of(&l.left_boundary, &l.right_boundary),
-                speed_limit: l.speed_limit,
-                successors: resolve(&l.successors),
-                predecessors: resolve(&l.predecessors),
-                left_neighbor: l.left_neighbor.and_then(|n| by_id.get(&n).copied()),
-                right_neighbor: l.right_neighbor.and_then(|n| by_id.get(&n).copied()),
-                turn_type: TurnType::Straight,
-                has_traffic_light: false,
-                stop_lines: Vec::new(),
-            });
-        }
-        for l in &map.lane_connectors {
-            segments.push(Segment {
-                id: l.id,
-                is_connector: true,
-                roadblock: l.roadblock,
-                cum: cumulative_lengths(&l.centerline),
-                centerline: l.centerline.clone(),
-                polygon: polygon_of(&l.left_boundary, &l.right_boundary),
-                speed_limit: l.speed_limit,
-                successors: resolve(&l.successors),
-                predecessors: resolve(&l.predecessors),
-                left_neighbor: None,
-                right_neighbor: None,
-                turn_type: l.turn_type,
-                has_traffic_light: l.has_traffic_light,
-                stop_lines: l.stop_lines.iter().filter_map(|s| stop_idx.get(s).copied()).collect(),
+                id: l.id(),
+                is_connector: l.is_connector(),
+                roadblock: l.roadblock(),
+                cum: cumulative_lengths(l.centerline()),
+                centerline: l.centerline().to_vec(),
+                polygon: polygon_of(l.left_boundary(), l.right_boundary()),
+                speed_limit: l.speed_limit(),
+                successors: resolve(l.successors()),
+                predecessors: resolve(l.predecessors()),
+                left_neighbor,
+                right_neighbor,
+                turn_type,
+                has_traffic_light,
+                stop_lines,
             });
         }
         let mut roadblocks: HashMap<RoadblockId, Vec<SegIdx>> = HashMap::new();

@@ -9,6 +9,7 @@
 
 pub mod builder;
 pub mod geometry;
+pub mod hash;
 pub mod index;
 pub mod io;
 pub mod map;

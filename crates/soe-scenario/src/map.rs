@@ -224,3 +224,123 @@ pub struct Map {
     #[serde(default)]
     pub drivable_area: Vec<Polygon>,
 }
+
+/// A lane or a lane connector, borrowed: what the two layers share, for code that treats them
+/// alike (the index's segments, the validator's checks, the map writers).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum LaneRef<'a> {
+    /// An element of [`Map::lanes`].
+    Lane(&'a Lane),
+    /// An element of [`Map::lane_connectors`].
+    Connector(&'a LaneConnector),
+}
+
+impl<'a> LaneRef<'a> {
+    /// Whether it is a lane connector.
+    pub fn is_connector(self) -> bool {
+        matches!(self, Self::Connector(_))
+    }
+    /// The field of [`Map`] it is in: `lanes` or `lane_connectors`.
+    pub fn layer(self) -> &'static str {
+        match self {
+            Self::Lane(_) => "lanes",
+            Self::Connector(_) => "lane_connectors",
+        }
+    }
+    /// Unique id among lanes and lane connectors.
+    pub fn id(self) -> LaneId {
+        match self {
+            Self::Lane(l) => l.id,
+            Self::Connector(l) => l.id,
+        }
+    }
+    /// Its roadblock (or roadblock connector).
+    pub fn roadblock(self) -> RoadblockId {
+        match self {
+            Self::Lane(l) => l.roadblock,
+            Self::Connector(l) => l.roadblock,
+        }
+    }
+    /// Centreline in driving direction.
+    pub fn centerline(self) -> &'a [Point] {
+        match self {
+            Self::Lane(l) => &l.centerline,
+            Self::Connector(l) => &l.centerline,
+        }
+    }
+    /// Left boundary in driving direction.
+    pub fn left_boundary(self) -> &'a [Point] {
+        match self {
+            Self::Lane(l) => &l.left_boundary,
+            Self::Connector(l) => &l.left_boundary,
+        }
+    }
+    /// Right boundary in driving direction.
+    pub fn right_boundary(self) -> &'a [Point] {
+        match self {
+            Self::Lane(l) => &l.right_boundary,
+            Self::Connector(l) => &l.right_boundary,
+        }
+    }
+    /// Speed limit in m/s, if any.
+    pub fn speed_limit(self) -> Option<f64> {
+        match self {
+            Self::Lane(l) => l.speed_limit,
+            Self::Connector(l) => l.speed_limit,
+        }
+    }
+    /// Outgoing edges.
+    pub fn successors(self) -> &'a [LaneId] {
+        match self {
+            Self::Lane(l) => &l.successors,
+            Self::Connector(l) => &l.successors,
+        }
+    }
+    /// Incoming edges.
+    pub fn predecessors(self) -> &'a [LaneId] {
+        match self {
+            Self::Lane(l) => &l.predecessors,
+            Self::Connector(l) => &l.predecessors,
+        }
+    }
+}
+
+impl Map {
+    /// Every lane, then every lane connector (the order of `MapIndex` segments), each with its
+    /// index in its own layer.
+    pub fn lanes_and_connectors(&self) -> impl Iterator<Item = (usize, LaneRef<'_>)> + '_ {
+        let lanes = self.lanes.iter().enumerate().map(|(i, l)| (i, LaneRef::Lane(l)));
+        lanes
+            .chain(self.lane_connectors.iter().enumerate().map(|(i, l)| (i, LaneRef::Connector(l))))
+    }
+
+    /// The geometry and speed limit of every lane, then every lane connector, mutably (to
+    /// move, round or rescale a map).
+    pub fn lanes_and_connectors_mut(&mut self) -> impl Iterator<Item = LaneMut<'_>> + '_ {
+        let lanes = self.lanes.iter_mut().map(|l| LaneMut {
+            centerline: &mut l.centerline,
+            left_boundary: &mut l.left_boundary,
+            right_boundary: &mut l.right_boundary,
+            speed_limit: &mut l.speed_limit,
+        });
+        lanes.chain(self.lane_connectors.iter_mut().map(|l| LaneMut {
+            centerline: &mut l.centerline,
+            left_boundary: &mut l.left_boundary,
+            right_boundary: &mut l.right_boundary,
+            speed_limit: &mut l.speed_limit,
+        }))
+    }
+}
+
+/// The fields a lane and a lane connector share that a map transform changes.
+#[derive(Debug)]
+pub struct LaneMut<'a> {
+    /// Centreline.
+    pub centerline: &'a mut Vec<Point>,
+    /// Left boundary.
+    pub left_boundary: &'a mut Vec<Point>,
+    /// Right boundary.
+    pub right_boundary: &'a mut Vec<Point>,
+    /// Speed limit, m/s.
+    pub speed_limit: &'a mut Option<f64>,
+}

@@ -3,8 +3,8 @@
 //! Every problem names the element by its path in the document (`map.lanes[12].centerline[3]`)
 //! so that a user can find it in a file of thousands of lines.
 
-use crate::geometry::{Point, cumulative_lengths, signed_area2};
-use crate::map::{LaneId, Map};
+use crate::geometry::{Point, polyline_length, signed_area2};
+use crate::map::{LaneId, LaneRef, Map};
 use crate::scenario::{FORMAT_VERSION, LOG_INTERVAL_US, Scenario};
 use std::collections::{HashMap, HashSet};
 use std::fmt;
@@ -105,7 +105,7 @@ impl Checker {
             }
         }
         if ok {
-            let len = *cumulative_lengths(pts).last().unwrap_or(&0.0);
+            let len = polyline_length(pts);
             if len <= 1e-6 {
                 self.push(
                     InvalidKind::DegeneratePolyline,
@@ -209,21 +209,13 @@ pub fn validate_map(map: &Map) -> Vec<ValidationError> {
 
 fn check_map(c: &mut Checker, map: &Map) {
     let mut lane_ids: HashMap<LaneId, String> = HashMap::new();
-    for (i, l) in map.lanes.iter().enumerate() {
-        if let Some(prev) = lane_ids.insert(l.id, format!("map.lanes[{i}]")) {
+    for (i, l) in map.lanes_and_connectors() {
+        let base = format!("map.{}[{i}]", l.layer());
+        if let Some(prev) = lane_ids.insert(l.id(), base.clone()) {
             c.push(
                 InvalidKind::DuplicateId,
-                format!("map.lanes[{i}].id"),
-                format!("lane id {} is also used by {prev}", l.id),
-            );
-        }
-    }
-    for (i, l) in map.lane_connectors.iter().enumerate() {
-        if let Some(prev) = lane_ids.insert(l.id, format!("map.lane_connectors[{i}]")) {
-            c.push(
-                InvalidKind::DuplicateId,
-                format!("map.lane_connectors[{i}].id"),
-                format!("lane id {} is also used by {prev}", l.id),
+                format!("{base}.id"),
+                format!("lane id {} is also used by {prev}", l.id()),
             );
         }
     }
@@ -244,67 +236,53 @@ fn check_map(c: &mut Checker, map: &Map) {
             c.push(InvalidKind::DanglingId, loc, format!("lane id {id} does not exist"));
         }
     };
-    for (i, l) in map.lanes.iter().enumerate() {
-        let base = format!("map.lanes[{i}]");
-        c.polyline(&format!("{base}.centerline"), &l.centerline);
-        c.polyline(&format!("{base}.left_boundary"), &l.left_boundary);
-        c.polyline(&format!("{base}.right_boundary"), &l.right_boundary);
-        check_speed(c, &base, l.speed_limit);
-        for (k, s) in l.successors.iter().enumerate() {
+    for (i, l) in map.lanes_and_connectors() {
+        let base = format!("map.{}[{i}]", l.layer());
+        c.polyline(&format!("{base}.centerline"), l.centerline());
+        c.polyline(&format!("{base}.left_boundary"), l.left_boundary());
+        c.polyline(&format!("{base}.right_boundary"), l.right_boundary());
+        check_speed(c, &base, l.speed_limit());
+        for (k, s) in l.successors().iter().enumerate() {
             lane_ref(c, format!("{base}.successors[{k}]"), *s);
         }
-        for (k, s) in l.predecessors.iter().enumerate() {
+        for (k, s) in l.predecessors().iter().enumerate() {
             lane_ref(c, format!("{base}.predecessors[{k}]"), *s);
         }
-        if let Some(n) = l.left_neighbor {
-            lane_ref(c, format!("{base}.left_neighbor"), n);
+        match l {
+            LaneRef::Lane(l) => {
+                if let Some(n) = l.left_neighbor {
+                    lane_ref(c, format!("{base}.left_neighbor"), n);
+                }
+                if let Some(n) = l.right_neighbor {
+                    lane_ref(c, format!("{base}.right_neighbor"), n);
+                }
+            }
+            LaneRef::Connector(l) => {
+                for (k, s) in l.stop_lines.iter().enumerate() {
+                    if !stop_ids.contains(s) {
+                        c.push(
+                            InvalidKind::DanglingId,
+                            format!("{base}.stop_lines[{k}]"),
+                            format!("stop line id {s} does not exist"),
+                        );
+                    }
+                }
+                if let Some(x) = l.intersection {
+                    if !inter_ids.contains(&x) {
+                        c.push(
+                            InvalidKind::DanglingId,
+                            format!("{base}.intersection"),
+                            format!("intersection id {x} does not exist"),
+                        );
+                    }
+                }
+            }
         }
-        if let Some(n) = l.right_neighbor {
-            lane_ref(c, format!("{base}.right_neighbor"), n);
-        }
-        if !rb_ids.contains(&l.roadblock) {
+        if !rb_ids.contains(&l.roadblock()) {
             c.push(
                 InvalidKind::DanglingId,
                 format!("{base}.roadblock"),
-                format!("roadblock id {} does not exist", l.roadblock),
-            );
-        }
-    }
-    for (i, l) in map.lane_connectors.iter().enumerate() {
-        let base = format!("map.lane_connectors[{i}]");
-        c.polyline(&format!("{base}.centerline"), &l.centerline);
-        c.polyline(&format!("{base}.left_boundary"), &l.left_boundary);
-        c.polyline(&format!("{base}.right_boundary"), &l.right_boundary);
-        check_speed(c, &base, l.speed_limit);
-        for (k, s) in l.successors.iter().enumerate() {
-            lane_ref(c, format!("{base}.successors[{k}]"), *s);
-        }
-        for (k, s) in l.predecessors.iter().enumerate() {
-            lane_ref(c, format!("{base}.predecessors[{k}]"), *s);
-        }
-        for (k, s) in l.stop_lines.iter().enumerate() {
-            if !stop_ids.contains(s) {
-                c.push(
-                    InvalidKind::DanglingId,
-                    format!("{base}.stop_lines[{k}]"),
-                    format!("stop line id {s} does not exist"),
-                );
-            }
-        }
-        if let Some(x) = l.intersection {
-            if !inter_ids.contains(&x) {
-                c.push(
-                    InvalidKind::DanglingId,
-                    format!("{base}.intersection"),
-                    format!("intersection id {x} does not exist"),
-                );
-            }
-        }
-        if !rb_ids.contains(&l.roadblock) {
-            c.push(
-                InvalidKind::DanglingId,
-                format!("{base}.roadblock"),
-                format!("roadblock id {} does not exist", l.roadblock),
+                format!("roadblock id {} does not exist", l.roadblock()),
             );
         }
     }

@@ -98,28 +98,7 @@ pub struct Manifest {
 }
 
 /// FNV-1a 64 accumulator (stable across platforms and Rust versions).
-#[derive(Debug, Clone, Copy)]
-pub struct Fnv(u64);
-
-impl Default for Fnv {
-    fn default() -> Self {
-        Self(0xcbf2_9ce4_8422_2325)
-    }
-}
-
-impl Fnv {
-    /// Feeds bytes.
-    pub fn write(&mut self, bytes: &[u8]) {
-        for &b in bytes {
-            self.0 ^= u64::from(b);
-            self.0 = self.0.wrapping_mul(0x0000_0100_0000_01b3);
-        }
-    }
-    /// The hash as 16 hex digits.
-    pub fn hex(&self) -> String {
-        format!("{:016x}", self.0)
-    }
-}
+pub use soe_scenario::hash::Fnv1a as Fnv;
 
 /// Generates every split into `out` (`out/<split>/<id>.ron`, `out/manifest.json`). Stale
 /// `.ron` files of an earlier run in the split folders are removed.

@@ -41,17 +41,11 @@ fn round_pts(pts: &mut [Point]) {
 
 /// Rounds every map coordinate to 0.1 mm.
 pub fn round_map(map: &mut Map) {
-    for l in &mut map.lanes {
-        round_pts(&mut l.centerline);
-        round_pts(&mut l.left_boundary);
-        round_pts(&mut l.right_boundary);
-        l.speed_limit = l.speed_limit.map(|v| r(v, 1e3));
-    }
-    for l in &mut map.lane_connectors {
-        round_pts(&mut l.centerline);
-        round_pts(&mut l.left_boundary);
-        round_pts(&mut l.right_boundary);
-        l.speed_limit = l.speed_limit.map(|v| r(v, 1e3));
+    for l in map.lanes_and_connectors_mut() {
+        round_pts(l.centerline);
+        round_pts(l.left_boundary);
+        round_pts(l.right_boundary);
+        *l.speed_limit = l.speed_limit.map(|v| r(v, 1e3));
     }
     for c in &mut map.crosswalks {
         round_pts(&mut c.polygon);

@@ -5,13 +5,7 @@
 //! attempt) alone; nothing depends on scheduling, so rayon can spread the work freely.
 
 /// SplitMix64 step (Steele, Lea and Flood), used to spread seeds.
-pub fn splitmix64(state: &mut u64) -> u64 {
-    *state = state.wrapping_add(0x9E37_79B9_7F4A_7C15);
-    let mut z = *state;
-    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-    z ^ (z >> 31)
-}
+pub use soe_scenario::hash::splitmix64;
 
 /// Mixes a list of words into one 64-bit seed (order matters).
 pub fn mix_seed(words: &[u64]) -> u64 {
@@ -27,12 +21,7 @@ pub fn mix_seed(words: &[u64]) -> u64 {
 
 /// A stable 64-bit hash of a string (FNV-1a), for mixing names into seeds.
 pub fn str_word(s: &str) -> u64 {
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-    for b in s.bytes() {
-        h ^= u64::from(b);
-        h = h.wrapping_mul(0x0000_0100_0000_01b3);
-    }
-    h
+    soe_scenario::hash::fnv1a(s.as_bytes())
 }
 
 /// xoshiro256++ (Blackman and Vigna): fast, small state, good statistical quality.

@@ -252,15 +252,10 @@ fn shift(
     d: soe_scenario::geometry::Point,
 ) {
     let f = |v: &mut Vec<soe_scenario::geometry::Point>| v.iter_mut().for_each(|p| *p += d);
-    for l in &mut map.lanes {
-        f(&mut l.centerline);
-        f(&mut l.left_boundary);
-        f(&mut l.right_boundary);
-    }
-    for l in &mut map.lane_connectors {
-        f(&mut l.centerline);
-        f(&mut l.left_boundary);
-        f(&mut l.right_boundary);
+    for l in map.lanes_and_connectors_mut() {
+        f(l.centerline);
+        f(l.left_boundary);
+        f(l.right_boundary);
     }
     map.drivable_area.iter_mut().for_each(f);
     map.crosswalks.iter_mut().for_each(|c| f(&mut c.polygon));

@@ -5,7 +5,7 @@
 //! Bicycles are dropped in reactive mode, as in the devkit.
 
 use crate::vehicle::VehicleParameters;
-use soe_scenario::geometry::{Point, Pose, cumulative_lengths, interpolate_polyline};
+use soe_scenario::geometry::{Point, Polyline, Pose};
 use soe_scenario::shapes::{CompoundShape, ConvexShape, Corridor, buffered_polyline};
 use soe_scenario::{
     AgentType, EgoState, Layer, LightStatus, MapIndex, ObservedAgent, Scenario, SegIdx,
@@ -73,37 +73,10 @@ pub fn is_open_loop_type(t: AgentType) -> bool {
     )
 }
 
-/// An arc-length parameterised polyline.
-#[derive(Debug, Clone)]
-struct RailPath {
-    pts: Vec<Point>,
-    cum: Vec<f64>,
-}
-
-impl RailPath {
-    fn new(mut pts: Vec<Point>) -> Self {
-        pts.dedup_by(|a, b| a.distance(*b) < 1e-9);
-        let cum = cumulative_lengths(&pts);
-        Self { pts, cum }
-    }
-    fn length(&self) -> f64 {
-        self.cum.last().copied().unwrap_or(0.0)
-    }
-    fn pose_at(&self, s: f64) -> Pose {
-        interpolate_polyline(&self.pts, &self.cum, s)
-    }
-    /// The sub-polyline between arc lengths `s0 <= s1` (clamped).
-    fn slice(&self, s0: f64, s1: f64) -> Vec<Point> {
-        let total = self.length();
-        let (s0, s1) = (s0.clamp(0.0, total), s1.clamp(0.0, total));
-        let a = self.cum.partition_point(|&c| c <= s0);
-        let b = self.cum.partition_point(|&c| c < s1).max(a);
-        let mut out = Vec::with_capacity(b - a + 2);
-        out.push(self.pose_at(s0).point());
-        out.extend_from_slice(&self.pts[a..b]);
-        out.push(self.pose_at(s1).point());
-        out
-    }
+/// A rail: a lane centreline with near-duplicate vertices dropped.
+fn rail(mut pts: Vec<Point>) -> Polyline {
+    pts.dedup_by(|a, b| a.distance(*b) < 1e-9);
+    Polyline::new(pts)
 }
 
 /// One IDM vehicle on map rails.
@@ -116,7 +89,7 @@ pub struct IdmAgent {
     /// Box width.
     pub width: f64,
     route: VecDeque<SegIdx>,
-    path: RailPath,
+    path: Polyline,
     /// Arc length along the current path, m.
     pub progress: f64,
     /// Speed, m/s.
@@ -235,7 +208,7 @@ impl IdmAgents {
             let velocity = if speed.is_nan() { ego0.speed() } else { speed };
             let target_velocity =
                 seg.speed_limit.filter(|v| *v > 0.0).unwrap_or(params.target_velocity);
-            let path = RailPath::new(seg.centerline.clone());
+            let path = rail(seg.centerline.clone());
             let progress = seg.project(p).s;
             accepted.push(shape.clone());
             out.agents.push(IdmAgent {
@@ -308,7 +281,7 @@ impl IdmAgents {
             let Some((s, _)) = next else { return };
             let mut pts = a.path.slice(a.progress, a.path.length());
             pts.extend_from_slice(&map.segments[s].centerline);
-            a.path = RailPath::new(pts);
+            a.path = rail(pts);
             a.progress = 0.0;
             a.route.push_back(s);
             while a.route.len() > MAX_ROUTE_SEGMENTS {
@@ -349,7 +322,7 @@ impl IdmAgents {
                 length: 0.0,
                 width: 0.0,
                 route: VecDeque::new(),
-                path: RailPath { pts: Vec::new(), cum: Vec::new() },
+                path: Polyline::default(),
                 progress: 0.0,
                 velocity: 0.0,
                 target_velocity: 0.0,

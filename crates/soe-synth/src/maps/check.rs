@@ -3,7 +3,7 @@
 //! Run on every generated map; the tests run it too.
 
 use soe_scenario::geometry::Point;
-use soe_scenario::{LaneId, Map};
+use soe_scenario::{LaneId, LaneRef, Map};
 use std::collections::BTreeMap;
 
 /// How far apart the end of a lane and the start of its successor may be, m.
@@ -23,33 +23,22 @@ struct Seg<'a> {
 /// Every inconsistency found, as readable messages (empty when the graph is consistent).
 pub fn check_lane_graph(map: &Map) -> Vec<String> {
     let mut segs: BTreeMap<LaneId, Seg<'_>> = BTreeMap::new();
-    for l in &map.lanes {
+    for (_, l) in map.lanes_and_connectors() {
+        let (left_n, right_n) = match l {
+            LaneRef::Lane(l) => (l.left_neighbor, l.right_neighbor),
+            LaneRef::Connector(_) => (None, None),
+        };
         segs.insert(
-            l.id,
+            l.id(),
             Seg {
-                roadblock: l.roadblock,
-                center: &l.centerline,
-                left: &l.left_boundary,
-                right: &l.right_boundary,
-                succ: &l.successors,
-                pred: &l.predecessors,
-                left_n: l.left_neighbor,
-                right_n: l.right_neighbor,
-            },
-        );
-    }
-    for c in &map.lane_connectors {
-        segs.insert(
-            c.id,
-            Seg {
-                roadblock: c.roadblock,
-                center: &c.centerline,
-                left: &c.left_boundary,
-                right: &c.right_boundary,
-                succ: &c.successors,
-                pred: &c.predecessors,
-                left_n: None,
-                right_n: None,
+                roadblock: l.roadblock(),
+                center: l.centerline(),
+                left: l.left_boundary(),
+                right: l.right_boundary(),
+                succ: l.successors(),
+                pred: l.predecessors(),
+                left_n,
+                right_n,
             },
         );
     }

@@ -340,17 +340,10 @@ impl MapBuilder {
 
     /// The finished map: roadblock successors and predecessors derived from the lane links.
     pub fn finish(mut self) -> Map {
-        let rb_of: BTreeMap<LaneId, RoadblockId> = self
-            .map
-            .lanes
-            .iter()
-            .map(|l| (l.id, l.roadblock))
-            .chain(self.map.lane_connectors.iter().map(|c| (c.id, c.roadblock)))
-            .collect();
+        let rb_of: BTreeMap<LaneId, RoadblockId> =
+            self.map.lanes_and_connectors().map(|(_, l)| (l.id(), l.roadblock())).collect();
         let mut edges: Vec<(RoadblockId, RoadblockId)> = Vec::new();
-        let lane_links = self.map.lanes.iter().map(|l| (l.id, &l.successors));
-        let conn_links = self.map.lane_connectors.iter().map(|c| (c.id, &c.successors));
-        for (id, succ) in lane_links.chain(conn_links) {
+        for (id, succ) in self.map.lanes_and_connectors().map(|(_, l)| (l.id(), l.successors())) {
             for s in succ {
                 if let (Some(a), Some(b)) = (rb_of.get(&id), rb_of.get(s)) {
                     if a != b {

@@ -2,7 +2,7 @@
 //! arc-length parameterised polyline, with smooth (vertex-interpolated) headings, the lane
 //! under every stretch, and windowed signed projection for corridor queries.
 
-use soe_scenario::geometry::{Point, Pose, angle_diff, closest_on_segment};
+use soe_scenario::geometry::{Point, Pose, angle_diff, closest_on_segment, cumulative_lengths};
 use soe_scenario::{MapIndex, SegIdx};
 
 /// A path along lanes and connectors.
@@ -32,10 +32,7 @@ impl Path {
     pub fn new(mut pts: Vec<Point>, segs: Vec<(f64, SegIdx)>) -> Self {
         pts.dedup_by(|a, b| a.distance(*b) < 1e-6);
         let n = pts.len();
-        let mut cum = vec![0.0; n];
-        for i in 1..n {
-            cum[i] = cum[i - 1] + pts[i].distance(pts[i - 1]);
-        }
+        let cum = cumulative_lengths(&pts);
         let mut heading = Vec::with_capacity(n);
         for i in 0..n {
             let d = match (i.checked_sub(1), (i + 1 < n).then_some(i + 1)) {

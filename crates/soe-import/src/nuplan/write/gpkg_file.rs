@@ -230,10 +230,8 @@ pub fn write_gpkg(
     }
     let outline = |ids: &[u32]| -> Vec<Point> {
         let pts: Vec<Point> = map
-            .lanes
-            .iter()
-            .map(|l| (l.id, &l.left_boundary, &l.right_boundary))
-            .chain(map.lane_connectors.iter().map(|l| (l.id, &l.left_boundary, &l.right_boundary)))
+            .lanes_and_connectors()
+            .map(|(_, l)| (l.id(), l.left_boundary(), l.right_boundary()))
             .filter(|(id, _, _)| ids.contains(id))
             .flat_map(|(_, a, b)| a.iter().chain(b.iter()).copied())
             .collect();

@@ -50,11 +50,9 @@ impl Default for WriteOptions {
     }
 }
 
+/// One SplitMix64 step from the state `x`.
 fn splitmix(mut x: u64) -> u64 {
-    x = x.wrapping_add(0x9e37_79b9_7f4a_7c15);
-    x = (x ^ (x >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-    x = (x ^ (x >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-    x ^ (x >> 31)
+    soe_scenario::hash::splitmix64(&mut x)
 }
 
 /// An 8-byte token for `(table, index)`.
