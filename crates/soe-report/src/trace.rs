@@ -12,13 +12,14 @@ use serde::{Deserialize, Serialize};
 use soe_scenario::geometry::Pose;
 use soe_scenario::{
     AgentMode, AgentType, EgoState, ObservedAgent, SIMLOG_FORMAT_VERSION, Scenario, SimFailure,
-    SimLog, SimStep, Trajectory, TrajectoryPoint,
+    SimLog, SimStep, Trajectory, TrajectoryPoint, VehicleParameters,
 };
 use std::path::Path;
 
-/// Version of the trace files; bumped when their layout changes (2: the agents of CL-R runs).
-/// Version 1 files (CL-NR only) are still read.
-pub const TRACE_VERSION: u32 = 2;
+/// Version of the trace files; bumped when their layout changes (2: the agents of CL-R runs;
+/// 3: the ego's vehicle). Versions 1 (CL-NR only) and 2 are still read, their ego the Pacifica,
+/// the only ego they could have been simulated with.
+pub const TRACE_VERSION: u32 = 3;
 
 /// Keep every `PLAN_STRIDE`-th trajectory point: enough for a 200 px frame.
 pub const PLAN_STRIDE: usize = 5;
@@ -43,6 +44,9 @@ pub struct Trace {
     /// [`TraceStep::agents`]).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub tracks: Vec<TraceTrack>,
+    /// The ego simulated (the SimLog's vehicle), so that a redrawn run shows its own ego.
+    #[serde(default)]
+    pub vehicle: VehicleParameters,
 }
 
 /// An agent of a CL-R trace: what does not change from step to step.
@@ -172,6 +176,7 @@ impl Trace {
             steps,
             failure: log.failure.as_ref().map(failure_text),
             tracks,
+            vehicle: log.vehicle,
         }
     }
 
@@ -263,8 +268,7 @@ impl Trace {
             scenario_type: scenario.scenario_type,
             planner: self.policy.clone(),
             mode: self.mode,
-            // Traces do not record the vehicle: drawn as the scenario's recorded ego.
-            vehicle: scenario.ego_vehicle_parameters(),
+            vehicle: self.vehicle,
             steps,
             failure: self.failure.as_deref().map(|f| parse_failure(f, self.steps.len())),
         })
@@ -375,6 +379,23 @@ mod tests {
         set.write(&f).unwrap();
         assert_eq!(TraceSet::read(&f).unwrap(), set);
         std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn the_trace_keeps_the_logs_vehicle_and_old_traces_read_as_the_pacifica() {
+        let s = builder::busy_road_scenario(4);
+        let mut log = soe_log(&s);
+        log.vehicle.width = 2.6;
+        let trace = Trace::from_log(&log, "soe-test");
+        let text = serde_json::to_string(&trace).unwrap();
+        let back: Trace = serde_json::from_str(&text).unwrap();
+        assert_eq!(back.to_log(&s).unwrap().vehicle, log.vehicle);
+        // A version-2 trace has no vehicle: the Pacifica, as every run then simulated.
+        let mut old: serde_json::Value = serde_json::from_str(&text).unwrap();
+        old.as_object_mut().unwrap().remove("vehicle");
+        old["version"] = 2.into();
+        let old: Trace = serde_json::from_value(old).unwrap();
+        assert_eq!(old.to_log(&s).unwrap().vehicle, VehicleParameters::pacifica());
     }
 
     #[test]
