@@ -30,6 +30,23 @@ pub struct SampleConfig {
     /// Diffusion Planner's smoothed recovery target is worth 5.4 CLS there).
     #[serde(default)]
     pub recovery_steps: usize,
+    /// Extra copies of every item whose expert turns more than [`Self::curve_min_heading`]
+    /// over the target's horizon: sustained curves at speed are one family of fourteen, and a
+    /// model trained on the plain mix plans straight through them (docs/models.md, 4b). 0: off
+    /// (left out of the serialised settings, so that the training folder's key is unchanged).
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub curve_repeats: usize,
+    /// Heading change over the horizon (rad) from which an item counts as a curve.
+    #[serde(default, skip_serializing_if = "is_zero_f64")]
+    pub curve_min_heading: f64,
+}
+
+fn is_zero(v: &usize) -> bool {
+    *v == 0
+}
+
+fn is_zero_f64(v: &f64) -> bool {
+    *v == 0.0
 }
 
 impl Default for SampleConfig {
@@ -41,6 +58,8 @@ impl Default for SampleConfig {
             perturb_probability: 0.5,
             perturb_bounds: [1.0, 0.75, 0.35, 1.0, 0.5],
             recovery_steps: 0,
+            curve_repeats: 0,
+            curve_min_heading: 0.0,
         }
     }
 }

@@ -10,6 +10,7 @@ use rayon::prelude::*;
 use soe_features::sample::{SampleRng, perturb_vehicle, recovery_target};
 use soe_features::scene::LogObservations;
 use soe_features::{RasterConfig, SampleConfig, VectorConfig, build_raster_for, build_vector_for};
+use soe_scenario::geometry::angle_diff;
 use soe_scenario::{MapIndex, Scenario};
 
 /// Expert logs prepared for sampling.
@@ -24,7 +25,9 @@ pub struct LogData {
 }
 
 impl LogData {
-    /// Every `stride`-th log index with `history` samples before and `future` after.
+    /// Every `stride`-th log index with `history` samples before and `future` after; items on
+    /// a curve (`curve_min_heading`) repeated `curve_repeats` more times, right after the
+    /// original, so that an epoch's order stays a function of the settings alone.
     pub fn new(scenarios: Vec<Scenario>, cfg: &SampleConfig) -> Self {
         let maps: Vec<MapIndex> = scenarios.par_iter().map(|s| MapIndex::new(&s.map)).collect();
         let obs: Vec<LogObservations> = scenarios.par_iter().map(LogObservations::new).collect();
@@ -33,6 +36,12 @@ impl LogData {
             let mut k = cfg.history.min(s.t0_index);
             while k + cfg.future_steps < s.ego.len() {
                 items.push((i, k));
+                if cfg.curve_repeats > 0 {
+                    let (a, b) = (s.ego[k].pose.heading, s.ego[k + cfg.future_steps].pose.heading);
+                    if angle_diff(b, a).abs() > cfg.curve_min_heading {
+                        items.extend(std::iter::repeat_n((i, k), cfg.curve_repeats));
+                    }
+                }
                 k += cfg.stride.max(1);
             }
         }
@@ -246,4 +255,29 @@ fn agent_targets(
         }
     }
     (t, m)
+}
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used)]
+    use super::*;
+    use soe_scenario::builder;
+
+    #[test]
+    fn curve_items_are_repeated_and_straight_ones_are_not() {
+        let scen = || {
+            vec![builder::straight_road_scenario(), builder::curved_road_scenario(30.0, 9.0, 25.0)]
+        };
+        let base = SampleConfig { stride: 5, ..SampleConfig::default() };
+        let plain = LogData::new(scen(), &base);
+        let curved = SampleConfig { curve_repeats: 2, curve_min_heading: 0.5, ..base };
+        let more = LogData::new(scen(), &curved);
+        let count = |d: &LogData, i: usize| d.items.iter().filter(|x| x.0 == i).count();
+        assert_eq!(count(&more, 0), count(&plain, 0), "the straight road has no curve items");
+        let (p, m) = (count(&plain, 1), count(&more, 1));
+        assert!(m > p && (m - p) % 2 == 0, "{p} -> {m}");
+        // Off, the settings serialise as before: the training folder's key does not move.
+        let text = serde_json::to_string(&base).unwrap();
+        assert!(!text.contains("curve"), "{text}");
+    }
 }
