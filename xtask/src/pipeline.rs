@@ -89,16 +89,8 @@ pub fn run(a: &PipelineArgs) -> Result<()> {
     }
     match soe_pipeline::run(&opts, &Bars)? {
         Outcome::Finished(done) => {
-            let r = &done.report;
-            eprintln!(
-                "report: {} ({} figures, {} animations)",
-                r.index.display(),
-                r.figures,
-                r.animations
-            );
-            for n in &r.notes {
-                eprintln!("report: note: {n}");
-            }
+            let report_s = done.times.0.iter().find(|(n, _)| n == "report").map_or(0.0, |x| x.1);
+            crate::report::print_summary(&done.report, report_s);
             print_tables(&done.results);
             println!("\nresults: {}", done.root.join("results.json").display());
             print_times(&done.times);

@@ -4,7 +4,7 @@
 
 use anyhow::{Context, Result};
 use clap::Args;
-use soe_report::AnimOptions;
+use soe_report::{AnimOptions, ReportSummary};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -21,17 +21,21 @@ pub fn write_report(run_dir: &Path) -> Result<PathBuf> {
     let t0 = Instant::now();
     let s = soe_report::write_report(run_dir, &AnimOptions::default())
         .with_context(|| format!("report of {}", run_dir.display()))?;
+    print_summary(&s, t0.elapsed().as_secs_f64());
+    Ok(s.index)
+}
+
+/// Where the page is, what it holds and how long it took (also the pipeline's last stage).
+pub fn print_summary(s: &ReportSummary, seconds: f64) {
     eprintln!(
-        "report: {} ({} figures, {} animations) in {:.1} s",
+        "report: {} ({} figures, {} animations) in {seconds:.1} s",
         s.index.display(),
         s.figures,
         s.animations,
-        t0.elapsed().as_secs_f64()
     );
     for n in &s.notes {
         eprintln!("report: note: {n}");
     }
-    Ok(s.index)
 }
 
 pub fn run(a: &ReportArgs) -> Result<()> {

@@ -31,6 +31,11 @@ pub fn key_of(bytes: &[u8]) -> String {
     format!("{:016x}{:016x}", fnv1a(bytes, 0), fnv1a(bytes, 0x9e37_79b9_7f4a_7c15))
 }
 
+/// `r` is reactive, anything else non-reactive.
+pub(crate) fn mode_of(s: &str) -> AgentMode {
+    if s == "r" { AgentMode::Reactive } else { AgentMode::NonReactive }
+}
+
 /// One trained checkpoint, identified by its model bytes.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
 pub struct Checkpoint {
@@ -136,7 +141,7 @@ impl Item {
 
     /// The agent mode.
     pub fn agent_mode(&self) -> AgentMode {
-        if self.mode == "r" { AgentMode::Reactive } else { AgentMode::NonReactive }
+        mode_of(&self.mode)
     }
 
     /// The key, given the world's content hash and the batch size.

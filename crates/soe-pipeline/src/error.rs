@@ -52,13 +52,13 @@ pub enum PipelineError {
 }
 
 impl PipelineError {
-    /// Whether this is (or was caused by) [`PipelineError::Incomplete`]: a shard's share is
-    /// done and the run waits for the others.
-    pub fn is_incomplete(&self) -> bool {
+    /// The stage that waits for other shards, when this is (or was caused by)
+    /// [`PipelineError::Incomplete`]: a shard's share is done, not a failure.
+    pub fn incomplete_stage(&self) -> Option<&str> {
         match self {
-            PipelineError::Incomplete(_) => true,
-            PipelineError::Context { source, .. } => source.is_incomplete(),
-            _ => false,
+            PipelineError::Incomplete(stage) => Some(stage),
+            PipelineError::Context { source, .. } => source.incomplete_stage(),
+            _ => None,
         }
     }
 }

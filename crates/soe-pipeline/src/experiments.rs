@@ -1,8 +1,8 @@
 //! Per planner: select, compose, test and the paper's experiments, from work items.
 
-use crate::cache::{Checkpoint, Item, Policy, Record};
+use crate::cache::{Checkpoint, Item, Policy, Record, mode_of};
 use crate::error::{Context, Result};
-use crate::stages::{Ctx, TrainedRun, matrix_stage, mode_of, select_stage};
+use crate::stages::{Ctx, TrainedRun, matrix_stage, select_stage};
 use soe_compose::{FailureSets, Schedule, ScoreMatrix};
 use soe_models::PlannerKind;
 use soe_results::{

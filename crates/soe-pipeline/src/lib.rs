@@ -172,16 +172,10 @@ pub fn run(opts: &Options, observer: &dyn Observer) -> Result<Outcome> {
         Ok((results, report)) => {
             Ok(Outcome::Finished(Box::new(Finished { root, results, times: ctx.times, report })))
         }
-        Err(e) if e.is_incomplete() => Ok(Outcome::ShardDone { stage: incomplete_stage(&e) }),
-        Err(e) => Err(e),
-    }
-}
-
-fn incomplete_stage(e: &PipelineError) -> String {
-    match e {
-        PipelineError::Incomplete(s) => s.clone(),
-        PipelineError::Context { source, .. } => incomplete_stage(source),
-        other => other.to_string(),
+        Err(e) => match e.incomplete_stage() {
+            Some(stage) => Ok(Outcome::ShardDone { stage: stage.to_string() }),
+            None => Err(e),
+        },
     }
 }
 

@@ -96,11 +96,6 @@ pub(crate) fn crash_point(point: &str) {
     }
 }
 
-/// `r` is reactive, anything else non-reactive.
-pub(crate) fn mode_of(s: &str) -> AgentMode {
-    if s == "r" { AgentMode::Reactive } else { AgentMode::NonReactive }
-}
-
 impl Ctx<'_> {
     fn split(&mut self, name: &str) -> Result<&ScenarioSet> {
         if !self.splits.contains_key(name) {
