@@ -24,8 +24,8 @@ pub struct PipelineArgs {
     /// Replace the profile's training settings with a RON file (see data/train/default.ron).
     #[arg(long)]
     pub train_config: Option<PathBuf>,
-    /// Switch on an experiment the profile leaves off (curves, triples, ablation, robustness,
-    /// sweep-all-pairs); repeatable.
+    /// Switch on an experiment the profile leaves off (curves, val-curves, triples, ablation,
+    /// robustness, sweep-all-pairs, dagger); repeatable.
     #[arg(long = "with")]
     pub with: Vec<String>,
     /// Compute only every N-th work item, starting at i (`i/N`), of the first unfinished stage.

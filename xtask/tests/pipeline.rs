@@ -347,3 +347,57 @@ fn the_papers_experiments_run_and_agree_with_their_matrices() {
     );
     let _ = std::fs::remove_dir_all(d);
 }
+
+#[test]
+fn dagger_fine_tunes_the_selected_experts_and_reports_them_on_their_own_rows() {
+    let d = fresh("dagger");
+    let cfg = d.join("two.ron");
+    std::fs::write(
+        &cfg,
+        r#"(seeds: 2, select_split: "train-val", select_mode: "nr", period: 2, curve_seeds: 0,
+            test_splits: ["val"], baselines: ["log"], n_sweep: [2],
+            n_sweep_all_pairs: false, triples: false, same_run_ablation: false,
+            selection_robustness: false, batch: 128,
+            stats: (resamples: 200, permutations: 500, level: 0.95, seed: 7))"#,
+    )
+    .unwrap();
+    let cfg_arg = cfg.to_string_lossy().into_owned();
+    let args = ["--planner", "raster", "--config", &cfg_arg, "--with", "dagger"];
+    pipeline(&d, &args);
+    let results = d.join("tiny/results.json");
+    let first = std::fs::read(&results).unwrap();
+    let r: serde_json::Value = serde_json::from_slice(&first).unwrap();
+    assert_eq!(r["config"]["dagger"], true);
+    let plain = &r["planners"]["raster"];
+    let agg = &r["planners"]["raster-dagger"];
+    // One round of two fine-tuning epochs (the tiny profile's defaults) per selected expert.
+    let runs = agg["runs"].as_array().unwrap();
+    assert_eq!(runs.len(), 2);
+    for (run, base) in runs.iter().zip(plain["runs"].as_array().unwrap()) {
+        assert_eq!(run["seed"], base["seed"]);
+        assert_eq!(run["epochs"].as_array().unwrap().len(), 2);
+        assert!(run["best"].as_str().unwrap().starts_with("raster-dagger-s"));
+    }
+    assert!(agg["stats"]["lambda"].is_f64() && agg["chosen"].is_string());
+    // The driven states were labelled and kept, and the fine-tuned weights are new.
+    let mut visited = Vec::new();
+    collect(&d.join("tiny/train"), &mut visited, &|p| p.ends_with("round-1/visited.json"));
+    assert_eq!(visited.len(), 2, "{visited:?}");
+    for v in &visited {
+        let f: serde_json::Value = serde_json::from_slice(&std::fs::read(v).unwrap()).unwrap();
+        assert!(!f["states"].as_array().unwrap().is_empty(), "{}", v.display());
+        let round = v.parent().unwrap();
+        let seed_dir = round.parent().unwrap().parent().unwrap();
+        let tuned = std::fs::read(round.join("epoch-001/model.bpk")).unwrap();
+        let mut starts = Vec::new();
+        collect(seed_dir, &mut starts, &|p| {
+            p.ends_with("model.bpk") && !p.to_string_lossy().contains("dagger-")
+        });
+        assert!(!starts.is_empty());
+        assert!(starts.iter().all(|s| std::fs::read(s).unwrap() != tuned));
+    }
+    // A second run finds everything done and writes the same bytes.
+    pipeline(&d, &args);
+    assert_eq!(std::fs::read(&results).unwrap(), first);
+    let _ = std::fs::remove_dir_all(d);
+}

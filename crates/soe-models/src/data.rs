@@ -7,11 +7,38 @@ use crate::plantf::PlanTfInput;
 use burn::prelude::*;
 use burn::tensor::TensorData;
 use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
 use soe_features::sample::{SampleRng, perturb_vehicle, recovery_target};
 use soe_features::scene::LogObservations;
 use soe_features::{RasterConfig, SampleConfig, VectorConfig, build_raster_for, build_vector_for};
 use soe_scenario::geometry::angle_diff;
-use soe_scenario::{MapIndex, Scenario};
+use soe_scenario::{EgoState, MapIndex, Scenario};
+
+/// One sample: a log index of a scenario, from the logged ego or from a state a learned planner
+/// reached there in closed loop.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SampleItem {
+    /// Index into [`LogData::scenarios`].
+    pub scenario: usize,
+    /// Log index of "now" (the scene's time and the start of the expert's future).
+    pub log_index: usize,
+    /// The ego state the features start from in place of the log's (closed-loop data
+    /// aggregation); `None`: the log's, perturbed as [`SampleConfig`] says.
+    pub visited: Option<EgoState>,
+}
+
+/// A state a learned planner drove into, for closed-loop data aggregation (DAgger): labelled
+/// with the expert's recovery from it onto the log's path at `log_index`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct VisitedState {
+    /// Scenario id.
+    pub scenario_id: String,
+    /// The log index whose expert future labels it (the nearest logged pose).
+    pub log_index: usize,
+    /// The simulated ego state.
+    pub ego: EgoState,
+}
 
 /// Expert logs prepared for sampling.
 #[derive(Debug)]
@@ -20,8 +47,11 @@ pub struct LogData {
     pub scenarios: Vec<Scenario>,
     maps: Vec<MapIndex>,
     obs: Vec<LogObservations>,
-    /// (scenario, log index) of every sample.
-    pub items: Vec<(usize, usize)>,
+    /// Every sample.
+    pub items: Vec<SampleItem>,
+    /// Steps over which a visited state's target returns to the expert's path.
+    visited_recovery_steps: usize,
+    future_steps: usize,
 }
 
 impl LogData {
@@ -35,17 +65,56 @@ impl LogData {
         for (i, s) in scenarios.iter().enumerate() {
             let mut k = cfg.history.min(s.t0_index);
             while k + cfg.future_steps < s.ego.len() {
-                items.push((i, k));
+                let item = SampleItem { scenario: i, log_index: k, visited: None };
+                items.push(item);
                 if cfg.curve_repeats > 0 {
                     let (a, b) = (s.ego[k].pose.heading, s.ego[k + cfg.future_steps].pose.heading);
                     if angle_diff(b, a).abs() > cfg.curve_min_heading {
-                        items.extend(std::iter::repeat_n((i, k), cfg.curve_repeats));
+                        items.extend(std::iter::repeat_n(item, cfg.curve_repeats));
                     }
                 }
                 k += cfg.stride.max(1);
             }
         }
-        Self { scenarios, maps, obs, items }
+        Self {
+            scenarios,
+            maps,
+            obs,
+            items,
+            visited_recovery_steps: 0,
+            future_steps: cfg.future_steps,
+        }
+    }
+
+    /// Appends visited states as samples (after the log's, in the order given), their targets
+    /// returning to the expert's path over `recovery_steps`. Errors name the state that names
+    /// a scenario not in the data or a log index without a full expert future.
+    pub fn add_visited(
+        &mut self,
+        states: &[VisitedState],
+        recovery_steps: usize,
+    ) -> Result<(), crate::ModelError> {
+        let by_id: std::collections::HashMap<&str, usize> =
+            self.scenarios.iter().enumerate().map(|(i, s)| (s.id.as_str(), i)).collect();
+        let mut added = Vec::with_capacity(states.len());
+        for (n, v) in states.iter().enumerate() {
+            let Some(&i) = by_id.get(v.scenario_id.as_str()) else {
+                return Err(crate::ModelError::Config(format!(
+                    "visited state {n}: scenario {} is not in the training data",
+                    v.scenario_id
+                )));
+            };
+            if v.log_index + self.future_steps >= self.scenarios[i].ego.len() {
+                return Err(crate::ModelError::Config(format!(
+                    "visited state {n} of {}: log index {} has no {}-step expert future",
+                    v.scenario_id, v.log_index, self.future_steps
+                )));
+            }
+            added.push(SampleItem { scenario: i, log_index: v.log_index, visited: Some(v.ego) });
+        }
+        self.items.extend(added);
+        self.visited_recovery_steps = recovery_steps;
+        Ok(())
     }
     /// Number of samples.
     pub fn len(&self) -> usize {
@@ -115,17 +184,35 @@ pub fn make_batch(
     let built: Vec<_> = items
         .par_iter()
         .map(|&it| {
-            let (si, k) = data.items[it];
+            let item = data.items[it];
+            let (si, k) = (item.scenario, item.log_index);
             let s = &data.scenarios[si];
             let mut rng = SampleRng::new(mix(mix(seed, epoch as u64), it as u64));
             let mut scene = data.obs[si].scene(s, &data.maps[si], k, sample.history);
             // Training samples are the recorded expert's, measured with its vehicle.
             let recorded_ego = s.ego_vehicle_parameters();
-            if augment && rng.unit() < sample.perturb_probability {
-                perturb_vehicle(&mut scene, &recorded_ego, &sample.perturb_bounds, &mut rng);
-            }
+            let recovery = match item.visited {
+                // A visited state is already off the log: it is not perturbed again.
+                Some(v) => {
+                    if let Some(last) = scene.ego.last_mut() {
+                        *last = EgoState { timestamp_us: last.timestamp_us, ..v };
+                    }
+                    data.visited_recovery_steps
+                }
+                None => {
+                    if augment && rng.unit() < sample.perturb_probability {
+                        perturb_vehicle(
+                            &mut scene,
+                            &recorded_ego,
+                            &sample.perturb_bounds,
+                            &mut rng,
+                        );
+                    }
+                    sample.recovery_steps
+                }
+            };
             let now = scene.ego.last().copied().unwrap_or_default();
-            let full = recovery_target(s, k, &now, horizon, sample.recovery_steps)
+            let full = recovery_target(s, k, &now, horizon, recovery)
                 .unwrap_or_else(|_| vec![0.0; horizon * 3]);
             match kind {
                 FeatureKind::Raster(cfg, stride, dropout) => {
@@ -272,12 +359,45 @@ mod tests {
         let plain = LogData::new(scen(), &base);
         let curved = SampleConfig { curve_repeats: 2, curve_min_heading: 0.5, ..base };
         let more = LogData::new(scen(), &curved);
-        let count = |d: &LogData, i: usize| d.items.iter().filter(|x| x.0 == i).count();
+        let count = |d: &LogData, i: usize| d.items.iter().filter(|x| x.scenario == i).count();
         assert_eq!(count(&more, 0), count(&plain, 0), "the straight road has no curve items");
         let (p, m) = (count(&plain, 1), count(&more, 1));
         assert!(m > p && (m - p) % 2 == 0, "{p} -> {m}");
         // Off, the settings serialise as before: the training folder's key does not move.
         let text = serde_json::to_string(&base).unwrap();
         assert!(!text.contains("curve"), "{text}");
+    }
+
+    #[test]
+    fn visited_states_are_samples_whose_target_leaves_from_them() {
+        let s = builder::straight_road_scenario();
+        let cfg = SampleConfig { perturb_probability: 0.0, ..SampleConfig::default() };
+        let mut data = LogData::new(vec![s.clone()], &cfg);
+        let logged = data.len();
+        let k = 40;
+        let mut ego = s.ego[k];
+        let g = ego.pose.transform_point(soe_scenario::Point::new(0.0, -2.0));
+        ego.pose = soe_scenario::Pose::new(g.x, g.y, ego.pose.heading);
+        let v = VisitedState { scenario_id: s.id.clone(), log_index: k, ego };
+        data.add_visited(std::slice::from_ref(&v), 20).unwrap();
+        assert_eq!(data.len(), logged + 1);
+        let raster = soe_features::RasterConfig::default();
+        let kind = FeatureKind::Raster(&raster, 5, 0.0);
+        let dev = crate::cpu_device();
+        let Batch::Raster { target, .. } =
+            make_batch(&data, &[logged], kind, &cfg, 0, 1, true, &dev)
+        else {
+            panic!("a raster batch")
+        };
+        let t = target.into_data().try_into_vec::<f32>().unwrap();
+        // 2 m right of the log: the target (every 0.5 s) heads left, back onto the lane by 2 s.
+        assert!(t[1] > 0.05 && t[1] < 2.0, "first lateral {}", t[1]);
+        assert!((t[3 * 3 + 1] - 2.0).abs() < 1e-3, "at 2 s: {}", t[3 * 3 + 1]);
+        // A state of an unknown scenario, or without a full future, is an error naming it.
+        let bad = VisitedState { scenario_id: "nope".into(), ..v.clone() };
+        let e = data.add_visited(&[bad], 20).unwrap_err().to_string();
+        assert!(e.contains("nope"), "{e}");
+        let late = VisitedState { log_index: s.ego.len() - 10, ..v };
+        assert!(data.add_visited(&[late], 20).is_err());
     }
 }

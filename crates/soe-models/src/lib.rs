@@ -26,8 +26,8 @@ pub mod planner;
 pub mod profile;
 pub mod train;
 
-pub use profile::TrainProfile;
-pub use train::{EpochReport, PlannerKind, TrainConfig, train};
+pub use profile::{DaggerConfig, TrainProfile};
+pub use train::{EpochReport, PlannerKind, TrainConfig, train, train_from};
 
 /// Errors of training and loading models.
 #[derive(Debug, thiserror::Error)]

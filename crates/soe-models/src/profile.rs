@@ -13,6 +13,47 @@ pub struct TrainProfile {
     pub raster: TrainConfig,
     /// PlanTf's runs.
     pub plantf: TrainConfig,
+    /// Closed-loop data aggregation (`pipeline --with dagger`): off unless asked for.
+    #[serde(default)]
+    pub dagger: DaggerConfig,
+}
+
+/// Closed-loop data aggregation (DAgger; Ross et al. 2011): drive a trained expert closed loop
+/// on the training scenarios, label the states it reaches with the logged expert's recovery
+/// from there, add them to the log's samples and fine-tune; each round drives the last.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DaggerConfig {
+    /// Aggregation rounds (each: drive, label, fine-tune).
+    pub rounds: usize,
+    /// Fine-tuning epochs per round, over the log's samples and every visited state so far.
+    pub epochs: usize,
+    /// Peak learning rate of a round's schedule (warm-up and cosine as in the run's optimiser).
+    pub lr: f64,
+    /// Keep every `every`-th simulated iteration's state.
+    pub every: usize,
+    /// States farther than this from the nearest logged pose (m) are left out: the log's path
+    /// is no teacher for them.
+    pub max_offset: f64,
+    /// States turned more than this from the nearest logged heading (rad) are left out.
+    pub max_heading: f64,
+    /// Steps over which a visited state's target returns to the expert's path (Hermite, as
+    /// `SampleConfig::recovery_steps`).
+    pub recovery_steps: usize,
+}
+
+impl Default for DaggerConfig {
+    fn default() -> Self {
+        Self {
+            rounds: 1,
+            epochs: 2,
+            lr: 5e-4,
+            every: 3,
+            max_offset: 4.0,
+            max_heading: 0.8,
+            recovery_steps: 20,
+        }
+    }
 }
 
 impl TrainProfile {
@@ -90,6 +131,20 @@ impl TrainProfile {
                 ));
             }
             crate::checkpoint::check_model_config(c, origin)?;
+        }
+        let d = &self.dagger;
+        let positive = |v: f64| v.is_finite() && v > 0.0;
+        if d.rounds == 0
+            || d.epochs == 0
+            || d.every == 0
+            || !positive(d.lr)
+            || !positive(d.max_offset)
+            || !positive(d.max_heading)
+        {
+            return Err(bad(
+                "dagger",
+                "rounds, epochs, every, lr, max_offset and max_heading must be positive".into(),
+            ));
         }
         Ok(())
     }

@@ -135,6 +135,19 @@ pub fn train(
     train_data: &LogData,
     val_data: &LogData,
     run: &Path,
+    on_epoch: impl FnMut(&EpochReport),
+) -> Result<Vec<EpochReport>, ModelError> {
+    train_from(cfg, None, train_data, val_data, run, on_epoch)
+}
+
+/// [`train`], starting from the weights of the checkpoint folder `start` (a fine-tuning run:
+/// fresh optimiser and schedule) instead of `cfg.seed`'s initialisation.
+pub fn train_from(
+    cfg: &TrainConfig,
+    start: Option<&Path>,
+    train_data: &LogData,
+    val_data: &LogData,
+    run: &Path,
     mut on_epoch: impl FnMut(&EpochReport),
 ) -> Result<Vec<EpochReport>, ModelError> {
     if train_data.is_empty() {
@@ -149,6 +162,7 @@ pub fn train(
             train_data,
             val_data,
             run,
+            start,
             &dev,
             loss_of_raster,
             |c, d| deterministic_ids(c.raster_cnn.init(d), c.seed),
@@ -159,6 +173,7 @@ pub fn train(
             train_data,
             val_data,
             run,
+            start,
             &dev,
             loss_of_plantf,
             |c, d| deterministic_ids(c.plantf.init(d), c.seed),
@@ -176,6 +191,7 @@ fn run_epochs<M: Module + Clone>(
     train_data: &LogData,
     val_data: &LogData,
     run: &Path,
+    start_from: Option<&Path>,
     dev: &Device,
     loss_fn: impl Fn(&M, Batch) -> (Tensor<1>, Tensor<3>, Tensor<3>),
     init: impl Fn(&TrainConfig, &Device) -> M,
@@ -190,7 +206,10 @@ fn run_epochs<M: Module + Clone>(
         dev.seed(cfg.seed);
         init(cfg, dev)
     };
-    let mut model = init(cfg, dev);
+    let mut model = match start_from {
+        Some(dir) => crate::checkpoint::load_module(|| init(cfg, dev), &dir.join("model.bpk"))?,
+        None => init(cfg, dev),
+    };
     let mut optim = optimizer(&model, &cfg.optim);
     let mut sched = scheduler(&cfg.optim, total).map_err(ModelError::Config)?;
     let mut start = 1;

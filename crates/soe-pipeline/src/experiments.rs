@@ -4,7 +4,6 @@ use crate::cache::{Checkpoint, Item, Policy, Record, mode_of};
 use crate::error::{Context, Result};
 use crate::stages::{Ctx, TrainedRun, matrix_stage, select_stage};
 use soe_compose::{FailureSets, Schedule, ScoreMatrix};
-use soe_models::PlannerKind;
 use soe_results::{
     Ablation, EpochRow, FailureTable, PlannerResults, Robustness, RunResult, SweepRow, TableRow,
     Transfer, TripleRow,
@@ -65,10 +64,9 @@ fn link_or_copy(from: &std::path::Path, to: &std::path::Path) -> Result<()> {
 /// The planner's results and the records of its test evaluations (the rows of scores.csv).
 pub(crate) fn planner_results(
     ctx: &mut Ctx<'_>,
-    p: PlannerKind,
+    name: &str,
     runs: &[TrainedRun],
 ) -> Result<(PlannerResults, Vec<Record>)> {
-    let name = p.name();
     let cfg = ctx.cfg.clone();
     let (sel_split, sel_mode) = (cfg.select_split.as_str(), mode_of(&cfg.select_mode));
 

@@ -22,6 +22,7 @@
 #![deny(missing_docs)]
 
 mod cache;
+mod dagger;
 mod disk;
 mod error;
 mod experiments;
@@ -78,7 +79,7 @@ impl Options {
     }
 
     /// Switches on an experiment the profile leaves off: `curves`, `val-curves`, `triples`,
-    /// `ablation`, `robustness` or `sweep-all-pairs`.
+    /// `ablation`, `robustness`, `sweep-all-pairs` or `dagger`.
     pub fn with_experiment(&mut self, name: &str) -> Result<()> {
         let c = &mut self.config;
         match name {
@@ -88,9 +89,10 @@ impl Options {
             "sweep-all-pairs" => c.n_sweep_all_pairs = true,
             "curves" => c.curve_seeds = c.curve_seeds.max(2),
             "val-curves" => c.val_curve_seeds = c.val_curve_seeds.max(2),
+            "dagger" => c.dagger = true,
             other => bail!(
                 "--with {other}: unknown experiment \
-                 (curves, val-curves, triples, ablation, robustness, sweep-all-pairs)"
+                 (curves, val-curves, triples, ablation, robustness, sweep-all-pairs, dagger)"
             ),
         }
         Ok(())
@@ -131,6 +133,9 @@ pub struct Finished {
 /// Runs (or resumes) the pipeline.
 pub fn run(opts: &Options, observer: &dyn Observer) -> Result<Outcome> {
     validate(&opts.config)?;
+    if opts.config.dagger && opts.shard.is_some() {
+        bail!("--with dagger does not split into shards: run it without --shard");
+    }
     let root = opts.root();
     disk::check(&opts.profile, &opts.config, &opts.train, opts.planners.len(), &root)?;
     let mut times = StageTimes::default();
@@ -192,9 +197,27 @@ fn run_stages(
         let t0 = std::time::Instant::now();
         let runs = stages::train_stage(ctx, p)?;
         ctx.times.add(&format!("train {}", p.name()), t0.elapsed().as_secs_f64());
-        let (r, recs) = experiments::planner_results(ctx, p, &runs)?;
+        let (r, recs) = experiments::planner_results(ctx, p.name(), &runs)?;
+        let chosen: Vec<(u64, Checkpoint)> = runs
+            .iter()
+            .zip(&r.runs)
+            .map(|(run, rr)| {
+                let ck = run.epochs.iter().find(|(c, _)| c.name == rr.best);
+                ck.map(|(c, _)| (run.seed, c.clone()))
+                    .with_context(|| format!("{}: no checkpoint named {}", p.name(), rr.best))
+            })
+            .collect::<Result<_>>()?;
         out.planners.insert(p.name().to_string(), r);
         records.insert(p.name().to_string(), recs);
+        if ctx.cfg.dagger {
+            let t0 = std::time::Instant::now();
+            let aggregated = dagger::dagger_stage(ctx, p, &chosen)?;
+            ctx.times.add(&format!("dagger {}", p.name()), t0.elapsed().as_secs_f64());
+            let name = format!("{}-dagger", p.name());
+            let (r, recs) = experiments::planner_results(ctx, &name, &aggregated)?;
+            out.planners.insert(name.clone(), r);
+            records.insert(name, recs);
+        }
     }
     out.baselines = experiments::baselines(ctx)?;
     let progress = ctx.observer.stage("results", None, "files");

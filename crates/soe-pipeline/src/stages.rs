@@ -159,7 +159,7 @@ impl Ctx<'_> {
 /// Runs `work(k)` for every `k` of `todo`, `jobs` at a time, and returns `(k, result)` in the
 /// order of `todo`. Items must be independent (evaluations, training runs): each is
 /// deterministic on its own, so the results do not depend on `jobs`.
-fn in_parallel<T: Send>(
+pub(crate) fn in_parallel<T: Send>(
     jobs: usize,
     todo: &[usize],
     work: impl Fn(usize) -> T + Sync,

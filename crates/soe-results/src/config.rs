@@ -39,6 +39,12 @@ pub struct PipelineConfig {
     pub same_run_ablation: bool,
     /// Select on `train-val`, test on `val`, against selecting on `val`.
     pub selection_robustness: bool,
+    /// Closed-loop data aggregation: each selected expert driven on `train`, the states it
+    /// reaches labelled and added, fine-tuned (the training profile's `dagger`), and the
+    /// whole selection and composition repeated on those experts as planner `<name>-dagger`.
+    /// Left out of results.json when off, so that runs without it write the same bytes.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub dagger: bool,
     /// A held-out split on which the selected models' whole matrix is also scored, to report
     /// how well theta on the selection split predicts theta there (none: not measured).
     #[serde(default)]
@@ -73,6 +79,7 @@ impl PipelineConfig {
             triples: false,
             same_run_ablation: false,
             selection_robustness: false,
+            dagger: false,
             transfer_split: Some("val".into()),
             batch: 128,
             stats: StatsConfig::default(),

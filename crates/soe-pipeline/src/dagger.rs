@@ -1,0 +1,292 @@
+//! Closed-loop data aggregation (`--with dagger`, off by default): each selected expert is
+//! driven closed loop (non-reactive) on the training split, the states it reaches are labelled
+//! with the logged expert's recovery from there onto its path (the teacher that can be asked
+//! anywhere near the log), added to the log's samples, and the expert is fine-tuned on the
+//! union; each round drives the previous round's last epoch. The resulting runs go through
+//! the same selection and composition as the plain ones, as planner `<name>-dagger`.
+//!
+//! Everything lands under the plain run's folder, `seed-S/dagger-KEY/round-R/` (KEY: the
+//! profile's `dagger` settings but the round count, and the start checkpoint's bytes): the visited states
+//! (`visited.json`, written atomically before training) and the round's epochs, so an
+//! interrupted run resumes where it stopped.
+
+use crate::cache::Checkpoint;
+use crate::error::{Context, Result};
+use crate::stages::{Ctx, TrainedRun, in_parallel};
+use serde::{Deserialize, Serialize};
+use soe_eval::{EvalConfig, ScenarioSet};
+use soe_models::data::{LogData, VisitedState};
+use soe_models::{DaggerConfig, PlannerKind, TrainConfig};
+use soe_scenario::geometry::angle_diff;
+use soe_scenario::{AgentMode, Scenario, SimLog};
+use soe_synth::Split;
+use std::path::{Path, PathBuf};
+
+/// Format of `visited.json`.
+const VISITED_VERSION: u32 = 1;
+
+#[derive(Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct VisitedFile {
+    version: u32,
+    /// `model_key` of the checkpoint that was driven.
+    driven: String,
+    states: Vec<VisitedState>,
+}
+
+/// How far either way of the simulated time the nearest logged pose is searched (log steps).
+const SEARCH: usize = 40;
+
+/// The states of `log` (every `d.every`-th iteration) close enough to the expert's path to be
+/// labelled by it: the nearest logged pose within [`SEARCH`] steps that has a full future of
+/// `future` steps, at most `d.max_offset` away and `d.max_heading` turned, and not beside the
+/// ego (more than 1.5 m along the path: the ego is past the part of the log that has a
+/// future, or behind its start).
+pub(crate) fn visited_states(
+    scenario: &Scenario,
+    log: &SimLog,
+    d: &DaggerConfig,
+    history: usize,
+    future: usize,
+) -> Vec<VisitedState> {
+    let n = scenario.ego.len();
+    let (lo, Some(hi)) = (history.min(scenario.t0_index), (n - 1).checked_sub(future)) else {
+        return Vec::new();
+    };
+    let mut out = Vec::new();
+    for step in log.steps.iter().filter(|s| s.iteration % d.every.max(1) == 0) {
+        let t = scenario.t0_index + step.iteration;
+        let (a, b) = (t.saturating_sub(SEARCH).max(lo), (t + SEARCH).min(hi));
+        if a > b {
+            continue;
+        }
+        let p = step.ego.pose.point();
+        let Some(k) = (a..=b).min_by(|&i, &j| {
+            let di = (scenario.ego[i].pose.point() - p).length();
+            let dj = (scenario.ego[j].pose.point() - p).length();
+            di.total_cmp(&dj)
+        }) else {
+            continue;
+        };
+        let logged = scenario.ego[k].pose;
+        let local = soe_features::EgoFrame::new(logged).point(p);
+        let turned = angle_diff(step.ego.pose.heading, logged.heading).abs();
+        if local.length() <= d.max_offset && turned <= d.max_heading && local.x.abs() <= 1.5 {
+            out.push(VisitedState {
+                scenario_id: scenario.id.clone(),
+                log_index: k,
+                ego: step.ego,
+            });
+        }
+    }
+    out
+}
+
+/// Drives `ck` closed loop on `set` and keeps the labelled states of every scenario.
+fn drive(
+    ck: &Checkpoint,
+    set: &ScenarioSet,
+    batch: usize,
+    d: &DaggerConfig,
+    cfg: &TrainConfig,
+) -> Result<Vec<VisitedState>> {
+    let mut planner = soe_models::planner::LearnedPlanner::load(&ck.dir, ck.name.clone())
+        .with_context(|| format!("loading {}", ck.dir.display()))?;
+    let eval = EvalConfig { batch, ..EvalConfig::nuplan(AgentMode::NonReactive) };
+    let mut states = Vec::new();
+    soe_eval::evaluate_batches(&mut planner, set, &eval, |b| -> Result<()> {
+        for (s, log) in b.scenarios.iter().zip(b.logs) {
+            states.extend(visited_states(s, log, d, cfg.sample.history, cfg.sample.future_steps));
+        }
+        Ok(())
+    })?;
+    Ok(states)
+}
+
+/// The visited states of one round: read from `dir/visited.json`, or driven and written.
+fn visited_of_round(
+    dir: &Path,
+    ck: &Checkpoint,
+    set: &ScenarioSet,
+    batch: usize,
+    d: &DaggerConfig,
+    cfg: &TrainConfig,
+) -> Result<Vec<VisitedState>> {
+    let p = dir.join("visited.json");
+    if p.is_file() {
+        let text = std::fs::read_to_string(&p).with_context(|| format!("{}", p.display()))?;
+        let f: VisitedFile = serde_json::from_str(&text)
+            .with_context(|| format!("{}: not a visited-states file", p.display()))?;
+        if f.version == VISITED_VERSION && f.driven == ck.model_key {
+            return Ok(f.states);
+        }
+    }
+    let states = drive(ck, set, batch, d, cfg)?;
+    std::fs::create_dir_all(dir).with_context(|| format!("{}", dir.display()))?;
+    let file = VisitedFile { version: VISITED_VERSION, driven: ck.model_key.clone(), states };
+    soe_scenario::io::write_atomic(&p, serde_json::to_string(&file)?.as_bytes())
+        .with_context(|| format!("{}: cannot write", p.display()))?;
+    Ok(file.states)
+}
+
+/// A round's fine-tuning settings: the run's, with the round's epochs and peak rate.
+fn round_config(base: &TrainConfig, d: &DaggerConfig) -> TrainConfig {
+    let mut c = base.clone();
+    c.epochs = d.epochs;
+    c.optim.lr = d.lr;
+    c
+}
+
+/// `seed-S/dagger-KEY`: keyed by the settings and the checkpoint it starts from, but not by
+/// the number of rounds, so that asking for more rounds resumes after the ones done.
+fn dagger_dir(run: &Path, d: &DaggerConfig, start: &Checkpoint) -> Result<PathBuf> {
+    let keyed = DaggerConfig { rounds: 0, ..d.clone() };
+    let text = format!("{}\n{}", serde_json::to_string(&keyed)?, start.model_key);
+    Ok(run.join(format!("dagger-{}", &crate::cache::key_of(text.as_bytes())[..12])))
+}
+
+/// Aggregates and fine-tunes each selected checkpoint (`(seed, checkpoint)`); returns the
+/// runs, their epochs numbered on across rounds, named `<name>-dagger-s<seed>e<epoch>`.
+pub(crate) fn dagger_stage(
+    ctx: &Ctx<'_>,
+    kind: PlannerKind,
+    selected: &[(u64, Checkpoint)],
+) -> Result<Vec<TrainedRun>> {
+    let d = &ctx.train.dagger;
+    let name = format!("{}-dagger", kind.name());
+    let base: Vec<TrainConfig> = selected.iter().map(|(s, _)| ctx.train.config(kind, *s)).collect();
+    let dirs: Vec<PathBuf> = selected
+        .iter()
+        .zip(&base)
+        .map(|((_, ck), cfg)| dagger_dir(&crate::settings::run_dir(&ctx.root, cfg)?, d, ck))
+        .collect::<Result<_>>()?;
+    let train_dir = ctx.data.join(Split::Train.name());
+    let set = ScenarioSet::load(&train_dir)?;
+    let sample = &base[0].sample;
+    let val =
+        LogData::new(soe_eval::load_scenarios(&ctx.data.join(Split::TrainVal.name()))?, sample);
+    let mut starts: Vec<Checkpoint> = selected.iter().map(|(_, c)| c.clone()).collect();
+    let mut visited: Vec<Vec<VisitedState>> = vec![Vec::new(); selected.len()];
+    let mut epochs: Vec<Vec<(Checkpoint, soe_models::EpochReport)>> =
+        vec![Vec::new(); selected.len()];
+    let all: Vec<usize> = (0..selected.len()).collect();
+    for round in 1..=d.rounds {
+        let round_dir = |i: usize| dirs[i].join(format!("round-{round}"));
+        let b = ctx.observer.stage(&format!("dagger {name} round {round}: drive"), None, "runs");
+        let driven = in_parallel(ctx.jobs, &all, |i| {
+            visited_of_round(&round_dir(i), &starts[i], &set, ctx.cfg.batch, d, &base[i])
+        })?;
+        b.finish();
+        for (i, states) in driven {
+            visited[i].extend(states?);
+        }
+        let rc: Vec<TrainConfig> = base.iter().map(|c| round_config(c, d)).collect();
+        let total: usize = rc.iter().map(|c| c.epochs).sum();
+        let b = ctx.observer.stage(
+            &format!("dagger {name} round {round}: fine-tune"),
+            Some(total as u64),
+            "epochs",
+        );
+        let trained = in_parallel(ctx.jobs, &all, |i| -> Result<()> {
+            let mut data = LogData::new(soe_eval::load_scenarios(&train_dir)?, sample);
+            data.add_visited(&visited[i], d.recovery_steps)
+                .with_context(|| format!("{}", round_dir(i).display()))?;
+            b.inc(soe_models::train::last_epoch(&round_dir(i)).unwrap_or(0) as u64);
+            soe_models::train_from(&rc[i], Some(&starts[i].dir), &data, &val, &round_dir(i), |r| {
+                b.inc(1);
+                b.message(&format!(
+                    "  {name} seed {} round {round} epoch {}: loss {:.3} val ADE {:.2} m, {} visited states",
+                    selected[i].0,
+                    r.epoch,
+                    r.train_loss,
+                    r.val_ade,
+                    visited[i].len()
+                ));
+            })
+            .with_context(|| format!("fine-tuning in {}", round_dir(i).display()))?;
+            Ok(())
+        })?;
+        b.finish();
+        for (_, r) in trained {
+            r?;
+        }
+        for (i, (seed, _)) in selected.iter().enumerate() {
+            for e in 1..=rc[i].epochs {
+                let dir = soe_models::train::epoch_dir(&round_dir(i), e);
+                let mut report = soe_models::train::read_meta(&dir)?.report;
+                report.epoch = epochs[i].len() + 1;
+                let ck = Checkpoint::open(&dir, format!("{name}-s{seed}e{}", report.epoch))?;
+                if e == rc[i].epochs {
+                    starts[i] = ck.clone();
+                }
+                epochs[i].push((ck, report));
+            }
+        }
+    }
+    Ok(selected
+        .iter()
+        .zip(epochs)
+        .map(|((seed, _), epochs)| TrainedRun { seed: *seed, epochs })
+        .collect())
+}
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used)]
+    use super::*;
+    use soe_scenario::{Point, Pose, SIMLOG_FORMAT_VERSION, SimStep, VehicleParameters, builder};
+
+    /// A SimLog whose ego is the log's, moved `lateral(i)` metres to the left at iteration i.
+    fn drifting_log(s: &Scenario, lateral: impl Fn(usize) -> f64) -> SimLog {
+        let steps = (0..s.num_iterations())
+            .map(|i| {
+                let mut ego = s.ego[s.t0_index + i];
+                let g = ego.pose.transform_point(Point::new(0.0, lateral(i)));
+                ego.pose = Pose::new(g.x, g.y, ego.pose.heading);
+                SimStep {
+                    iteration: i,
+                    ego,
+                    agents: Vec::new(),
+                    traffic_lights: Vec::new(),
+                    trajectory: None,
+                    expert_index: None,
+                }
+            })
+            .collect();
+        SimLog {
+            format_version: SIMLOG_FORMAT_VERSION,
+            scenario_id: s.id.clone(),
+            scenario_type: s.scenario_type,
+            planner: "drift".into(),
+            mode: AgentMode::NonReactive,
+            vehicle: VehicleParameters::pacifica(),
+            steps,
+            failure: None,
+        }
+    }
+
+    #[test]
+    fn visited_states_are_labelled_by_the_nearest_logged_pose_with_a_future() {
+        let s = builder::straight_road_scenario();
+        let d = DaggerConfig { every: 5, max_offset: 3.0, ..DaggerConfig::default() };
+        // 0.05 m further left every iteration: 3 m (the limit) after 60 iterations.
+        let log = drifting_log(&s, |i| 0.05 * i as f64);
+        let got = visited_states(&s, &log, &d, 20, 80);
+        assert!(!got.is_empty());
+        for v in &got {
+            let it = log.steps.iter().find(|st| st.ego == v.ego).unwrap().iteration;
+            assert_eq!(it % 5, 0);
+            // On the straight road the nearest logged pose is the same time's.
+            assert_eq!(v.log_index, s.t0_index + it, "iteration {it}");
+            assert!(v.log_index + 80 < s.ego.len());
+            assert!(0.05 * it as f64 <= 3.0 + 1e-9, "iteration {it} is 3 m or more off");
+        }
+        // Every labelable iteration within the offset is kept.
+        let want = (0..s.num_iterations())
+            .filter(|i| i % 5 == 0 && 0.05 * *i as f64 <= 3.0 && s.t0_index + i + 80 < s.ego.len())
+            .count();
+        assert_eq!(got.len(), want);
+        // Far off the road: nothing to learn from the log.
+        assert!(visited_states(&s, &drifting_log(&s, |_| 6.0), &d, 20, 80).is_empty());
+    }
+}
