@@ -391,7 +391,8 @@ fn dagger_fine_tunes_the_selected_experts_and_reports_them_on_their_own_rows() {
         let tuned = std::fs::read(round.join("epoch-001/model.bpk")).unwrap();
         let mut starts = Vec::new();
         collect(seed_dir, &mut starts, &|p| {
-            p.ends_with("model.bpk") && !p.to_string_lossy().contains("dagger-")
+            let inside = p.strip_prefix(seed_dir).unwrap().to_string_lossy().into_owned();
+            p.ends_with("model.bpk") && !inside.contains("dagger-")
         });
         assert!(!starts.is_empty());
         assert!(starts.iter().all(|s| std::fs::read(s).unwrap() != tuned));
