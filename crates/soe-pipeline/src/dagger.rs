@@ -50,7 +50,7 @@ pub(crate) fn visited_states(
     future: usize,
 ) -> Vec<VisitedState> {
     let n = scenario.ego.len();
-    let (lo, Some(hi)) = (history.min(scenario.t0_index), (n - 1).checked_sub(future)) else {
+    let (lo, Some(hi)) = (history.min(scenario.t0_index), n.checked_sub(future + 1)) else {
         return Vec::new();
     };
     let mut out = Vec::new();
