@@ -103,14 +103,12 @@ fn drive(
     Ok(states)
 }
 
-/// The visited states of one round: read from `dir/visited.json`, or driven and written.
+/// The visited states of one round, driven by `ck`: read from `dir/visited.json`, or got from
+/// `drive` and written.
 fn visited_of_round(
     dir: &Path,
     ck: &Checkpoint,
-    set: &ScenarioSet,
-    batch: usize,
-    d: &DaggerConfig,
-    cfg: &TrainConfig,
+    drive: impl FnOnce() -> Result<Vec<VisitedState>>,
 ) -> Result<Vec<VisitedState>> {
     let p = dir.join("visited.json");
     if p.is_file() {
@@ -121,7 +119,7 @@ fn visited_of_round(
             return Ok(f.states);
         }
     }
-    let states = drive(ck, set, batch, d, cfg)?;
+    let states = drive()?;
     std::fs::create_dir_all(dir).with_context(|| format!("{}", dir.display()))?;
     let file = VisitedFile { version: VISITED_VERSION, driven: ck.model_key.clone(), states };
     soe_scenario::io::write_atomic(&p, serde_json::to_string(&file)?.as_bytes())
@@ -174,7 +172,9 @@ pub(crate) fn dagger_stage(
         let round_dir = |i: usize| dirs[i].join(format!("round-{round}"));
         let b = ctx.observer.stage(&format!("dagger {name} round {round}: drive"), None, "runs");
         let driven = in_parallel(ctx.jobs, &all, |i| {
-            visited_of_round(&round_dir(i), &starts[i], &set, ctx.cfg.batch, d, &base[i])
+            visited_of_round(&round_dir(i), &starts[i], || {
+                drive(&starts[i], &set, ctx.cfg.batch, d, &base[i])
+            })
         })?;
         b.finish();
         for (i, states) in driven {
