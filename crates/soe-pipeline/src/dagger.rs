@@ -143,23 +143,30 @@ fn dagger_dir(run: &Path, d: &DaggerConfig, start: &Checkpoint) -> Result<PathBu
     Ok(run.join(format!("dagger-{}", &crate::cache::key_of(text.as_bytes())[..12])))
 }
 
+/// The name under which `kind`'s fine-tuned runs are reported.
+pub(crate) fn planner_name(kind: PlannerKind) -> String {
+    format!("{}-dagger", kind.name())
+}
+
 /// Aggregates and fine-tunes each selected checkpoint (`(seed, checkpoint)`); returns the
-/// runs, their epochs numbered on across rounds, named `<name>-dagger-s<seed>e<epoch>`.
+/// runs, their epochs numbered on across rounds, named `<planner_name>-s<seed>e<epoch>`.
 pub(crate) fn dagger_stage(
     ctx: &Ctx<'_>,
     kind: PlannerKind,
     selected: &[(u64, Checkpoint)],
 ) -> Result<Vec<TrainedRun>> {
     let d = &ctx.train.dagger;
-    let name = format!("{}-dagger", kind.name());
+    let name = planner_name(kind);
     let base: Vec<TrainConfig> = selected.iter().map(|(s, _)| ctx.train.config(kind, *s)).collect();
     let dirs: Vec<PathBuf> = selected
         .iter()
         .zip(&base)
         .map(|((_, ck), cfg)| dagger_dir(&crate::settings::run_dir(&ctx.root, cfg)?, d, ck))
         .collect::<Result<_>>()?;
-    let train_dir = ctx.data.join(Split::Train.name());
-    let set = ScenarioSet::load(&train_dir)?;
+    // The training split is read once: driven as a set, and copied into each run's samples.
+    let train = soe_eval::load_scenarios(&ctx.data.join(Split::Train.name()))?;
+    let set = ScenarioSet::from_scenarios(train.clone());
+    let rc: Vec<TrainConfig> = base.iter().map(|c| round_config(c, d)).collect();
     let sample = &base[0].sample;
     let val =
         LogData::new(soe_eval::load_scenarios(&ctx.data.join(Split::TrainVal.name()))?, sample);
@@ -180,7 +187,6 @@ pub(crate) fn dagger_stage(
         for (i, states) in driven {
             visited[i].extend(states?);
         }
-        let rc: Vec<TrainConfig> = base.iter().map(|c| round_config(c, d)).collect();
         let total: usize = rc.iter().map(|c| c.epochs).sum();
         let b = ctx.observer.stage(
             &format!("dagger {name} round {round}: fine-tune"),
@@ -188,7 +194,7 @@ pub(crate) fn dagger_stage(
             "epochs",
         );
         let trained = in_parallel(ctx.jobs, &all, |i| -> Result<()> {
-            let mut data = LogData::new(soe_eval::load_scenarios(&train_dir)?, sample);
+            let mut data = LogData::new(train.clone(), sample);
             data.add_visited(&visited[i], d.recovery_steps)
                 .with_context(|| format!("{}", round_dir(i).display()))?;
             b.inc(soe_models::train::last_epoch(&round_dir(i)).unwrap_or(0) as u64);

@@ -198,26 +198,27 @@ fn run_stages(
         let runs = stages::train_stage(ctx, p)?;
         ctx.times.add(&format!("train {}", p.name()), t0.elapsed().as_secs_f64());
         let (r, recs) = experiments::planner_results(ctx, p.name(), &runs)?;
-        let chosen: Vec<(u64, Checkpoint)> = runs
-            .iter()
-            .zip(&r.runs)
-            .map(|(run, rr)| {
-                let ck = run.epochs.iter().find(|(c, _)| c.name == rr.best);
-                ck.map(|(c, _)| (run.seed, c.clone()))
-                    .with_context(|| format!("{}: no checkpoint named {}", p.name(), rr.best))
-            })
-            .collect::<Result<_>>()?;
-        out.planners.insert(p.name().to_string(), r);
-        records.insert(p.name().to_string(), recs);
         if ctx.cfg.dagger {
+            // Each run's selected checkpoint, by the name selection reported: DAgger starts there.
+            let chosen: Vec<(u64, Checkpoint)> = runs
+                .iter()
+                .zip(&r.runs)
+                .map(|(run, rr)| {
+                    let ck = run.epochs.iter().find(|(c, _)| c.name == rr.best);
+                    ck.map(|(c, _)| (run.seed, c.clone()))
+                        .with_context(|| format!("{}: no checkpoint named {}", p.name(), rr.best))
+                })
+                .collect::<Result<_>>()?;
             let t0 = std::time::Instant::now();
             let aggregated = dagger::dagger_stage(ctx, p, &chosen)?;
             ctx.times.add(&format!("dagger {}", p.name()), t0.elapsed().as_secs_f64());
-            let name = format!("{}-dagger", p.name());
+            let name = dagger::planner_name(p);
             let (r, recs) = experiments::planner_results(ctx, &name, &aggregated)?;
             out.planners.insert(name.clone(), r);
             records.insert(name, recs);
         }
+        out.planners.insert(p.name().to_string(), r);
+        records.insert(p.name().to_string(), recs);
     }
     out.baselines = experiments::baselines(ctx)?;
     let progress = ctx.observer.stage("results", None, "files");
