@@ -400,5 +400,30 @@ fn dagger_fine_tunes_the_selected_experts_and_reports_them_on_their_own_rows() {
     // A second run finds everything done and writes the same bytes.
     pipeline(&d, &args);
     assert_eq!(std::fs::read(&results).unwrap(), first);
+    // The PDM teacher (`teacher: pdm` in the profile's `dagger` entry): the plain runs are
+    // reused, the aggregation is new (its own key), and every state carries the teacher's
+    // 8 s plan.
+    let tiny =
+        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../data/train/tiny.ron"))
+            .unwrap();
+    let end = tiny.rfind(')').unwrap();
+    let pdm = d.join("pdm.ron");
+    let entry = "dagger: (rounds: 1, epochs: 2, lr: 0.0005, every: 3, max_offset: 4.0, \
+                 max_heading: 0.8, recovery_steps: 20, teacher: pdm)";
+    std::fs::write(&pdm, format!("{}    {entry},\n)\n", &tiny[..end])).unwrap();
+    let pdm_arg = pdm.to_string_lossy().into_owned();
+    pipeline(&d, &[&args[..], &["--train-config", &pdm_arg]].concat());
+    let r2: serde_json::Value = serde_json::from_slice(&std::fs::read(&results).unwrap()).unwrap();
+    assert_eq!(r2["planners"]["raster"], r["planners"]["raster"], "the plain runs moved");
+    let mut all = Vec::new();
+    collect(&d.join("tiny/train"), &mut all, &|p| p.ends_with("round-1/visited.json"));
+    let taught: Vec<_> = all.iter().filter(|p| !visited.contains(p)).collect();
+    assert_eq!(taught.len(), 2, "{all:?}");
+    for v in taught {
+        let f: serde_json::Value = serde_json::from_slice(&std::fs::read(v).unwrap()).unwrap();
+        let states = f["states"].as_array().unwrap();
+        assert!(!states.is_empty(), "{}", v.display());
+        assert!(states.iter().all(|s| s["target"].as_array().is_some_and(|t| t.len() == 240)));
+    }
     let _ = std::fs::remove_dir_all(d);
 }

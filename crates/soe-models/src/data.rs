@@ -22,22 +22,44 @@ pub struct SampleItem {
     pub scenario: usize,
     /// Log index of "now" (the scene's time and the start of the expert's future).
     pub log_index: usize,
-    /// The ego state the features start from in place of the log's (closed-loop data
-    /// aggregation); `None`: the log's, perturbed as [`SampleConfig`] says.
-    pub visited: Option<EgoState>,
+    /// Index into the data's visited states (closed-loop data aggregation), whose ego state
+    /// the features start from in place of the log's and whose target the sample learns;
+    /// `None`: the log's state, perturbed as [`SampleConfig`] says.
+    pub visited: Option<usize>,
 }
 
 /// A state a learned planner drove into, for closed-loop data aggregation (DAgger): labelled
-/// with the expert's recovery from it onto the log's path at `log_index`.
+/// with a teacher's plan from it (`target`), or else with the expert's recovery from it onto
+/// the log's path at `log_index`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct VisitedState {
     /// Scenario id.
     pub scenario_id: String,
-    /// The log index whose expert future labels it (the nearest logged pose).
+    /// The log index of the scene around it: with `target`, the simulated time; without, the
+    /// nearest logged pose, whose expert future labels it.
     pub log_index: usize,
     /// The simulated ego state.
     pub ego: EgoState,
+    /// The teacher's plan from `ego`: (x, y, heading) in the frame of `ego` every 0.1 s, as
+    /// many steps as the samples' future (the layout of the log's targets).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub target: Option<Vec<f32>>,
+}
+
+/// A visited state as a sample: where the features start and what they learn.
+#[derive(Debug, Clone)]
+struct VisitedSample {
+    ego: EgoState,
+    target: VisitedTarget,
+}
+
+#[derive(Debug, Clone)]
+enum VisitedTarget {
+    /// The log's recovery over this many steps.
+    Recovery(usize),
+    /// A teacher's plan, in the layout of `recovery_target`.
+    Teacher(Vec<f32>),
 }
 
 /// Expert logs prepared for sampling.
@@ -49,8 +71,8 @@ pub struct LogData {
     obs: Vec<LogObservations>,
     /// Every sample.
     pub items: Vec<SampleItem>,
-    /// Steps over which a visited state's target returns to the expert's path.
-    visited_recovery_steps: usize,
+    /// The visited states that `items` point at.
+    visited: Vec<VisitedSample>,
     future_steps: usize,
 }
 
@@ -76,19 +98,14 @@ impl LogData {
                 k += cfg.stride.max(1);
             }
         }
-        Self {
-            scenarios,
-            maps,
-            obs,
-            items,
-            visited_recovery_steps: 0,
-            future_steps: cfg.future_steps,
-        }
+        Self { scenarios, maps, obs, items, visited: Vec::new(), future_steps: cfg.future_steps }
     }
 
-    /// Appends visited states as samples (after the log's, in the order given), their targets
-    /// returning to the expert's path over `recovery_steps`. Errors name the state that names
-    /// a scenario not in the data or a log index without a full expert future.
+    /// Appends visited states as samples (after the log's, in the order given): a state with
+    /// a teacher's `target` learns it; one without returns to the expert's path over
+    /// `recovery_steps`. Errors name the state that names a scenario not in the data, a log
+    /// index outside it (or, without a target, one without a full expert future), or a target
+    /// of the wrong length or not finite.
     pub fn add_visited(
         &mut self,
         states: &[VisitedState],
@@ -96,24 +113,60 @@ impl LogData {
     ) -> Result<(), crate::ModelError> {
         let by_id: std::collections::HashMap<&str, usize> =
             self.scenarios.iter().enumerate().map(|(i, s)| (s.id.as_str(), i)).collect();
-        let mut added = Vec::with_capacity(states.len());
+        let bad = |n: usize, v: &VisitedState, why: String| {
+            crate::ModelError::Config(format!("visited state {n} of {}: {why}", v.scenario_id))
+        };
+        let (mut items, mut samples) = (Vec::with_capacity(states.len()), Vec::new());
         for (n, v) in states.iter().enumerate() {
             let Some(&i) = by_id.get(v.scenario_id.as_str()) else {
-                return Err(crate::ModelError::Config(format!(
-                    "visited state {n}: scenario {} is not in the training data",
-                    v.scenario_id
-                )));
+                return Err(bad(n, v, "the scenario is not in the training data".into()));
             };
-            if v.log_index + self.future_steps >= self.scenarios[i].ego.len() {
-                return Err(crate::ModelError::Config(format!(
-                    "visited state {n} of {}: log index {} has no {}-step expert future",
-                    v.scenario_id, v.log_index, self.future_steps
-                )));
-            }
-            added.push(SampleItem { scenario: i, log_index: v.log_index, visited: Some(v.ego) });
+            let len = self.scenarios[i].ego.len();
+            let target = match &v.target {
+                Some(t) => {
+                    if v.log_index >= len {
+                        return Err(bad(
+                            n,
+                            v,
+                            format!("log index {} is past the log", v.log_index),
+                        ));
+                    }
+                    if t.len() != 3 * self.future_steps || t.iter().any(|x| !x.is_finite()) {
+                        return Err(bad(
+                            n,
+                            v,
+                            format!(
+                                "the target has {} values, not {} finite ones",
+                                t.len(),
+                                3 * self.future_steps
+                            ),
+                        ));
+                    }
+                    VisitedTarget::Teacher(t.clone())
+                }
+                None => {
+                    if v.log_index + self.future_steps >= len {
+                        return Err(bad(
+                            n,
+                            v,
+                            format!(
+                                "log index {} has no {}-step expert future",
+                                v.log_index, self.future_steps
+                            ),
+                        ));
+                    }
+                    VisitedTarget::Recovery(recovery_steps)
+                }
+            };
+            items.push(SampleItem {
+                scenario: i,
+                log_index: v.log_index,
+                visited: Some(self.visited.len() + samples.len()),
+            });
+            samples.push(VisitedSample { ego: v.ego, target });
         }
-        self.items.extend(added);
-        self.visited_recovery_steps = recovery_steps;
+        self.items.extend(items);
+        self.visited.extend(samples);
         Ok(())
     }
     /// Number of samples.
@@ -191,29 +244,29 @@ pub fn make_batch(
             let mut scene = data.obs[si].scene(s, &data.maps[si], k, sample.history);
             // Training samples are the recorded expert's, measured with its vehicle.
             let recorded_ego = s.ego_vehicle_parameters();
-            let recovery = match item.visited {
+            let visited = item.visited.and_then(|i| data.visited.get(i));
+            match visited {
                 // A visited state is already off the log: it is not perturbed again.
                 Some(v) => {
                     if let Some(last) = scene.ego.last_mut() {
-                        *last = EgoState { timestamp_us: last.timestamp_us, ..v };
+                        *last = EgoState { timestamp_us: last.timestamp_us, ..v.ego };
                     }
-                    data.visited_recovery_steps
                 }
-                None => {
-                    if augment && rng.unit() < sample.perturb_probability {
-                        perturb_vehicle(
-                            &mut scene,
-                            &recorded_ego,
-                            &sample.perturb_bounds,
-                            &mut rng,
-                        );
-                    }
-                    sample.recovery_steps
+                None if augment && rng.unit() < sample.perturb_probability => {
+                    perturb_vehicle(&mut scene, &recorded_ego, &sample.perturb_bounds, &mut rng);
                 }
-            };
+                None => {}
+            }
             let now = scene.ego.last().copied().unwrap_or_default();
-            let full = recovery_target(s, k, &now, horizon, recovery)
-                .unwrap_or_else(|_| vec![0.0; horizon * 3]);
+            let recovery = |steps| {
+                recovery_target(s, k, &now, horizon, steps)
+                    .unwrap_or_else(|_| vec![0.0; horizon * 3])
+            };
+            let full = match visited.map(|v| &v.target) {
+                Some(VisitedTarget::Teacher(t)) => t.clone(),
+                Some(VisitedTarget::Recovery(steps)) => recovery(*steps),
+                None => recovery(sample.recovery_steps),
+            };
             match kind {
                 FeatureKind::Raster(cfg, stride, dropout) => {
                     let r = build_raster_for(&scene, &recorded_ego, cfg).ok();
@@ -378,7 +431,7 @@ mod tests {
         let mut ego = s.ego[k];
         let g = ego.pose.transform_point(soe_scenario::Point::new(0.0, -2.0));
         ego.pose = soe_scenario::Pose::new(g.x, g.y, ego.pose.heading);
-        let v = VisitedState { scenario_id: s.id.clone(), log_index: k, ego };
+        let v = VisitedState { scenario_id: s.id.clone(), log_index: k, ego, target: None };
         data.add_visited(std::slice::from_ref(&v), 20).unwrap();
         assert_eq!(data.len(), logged + 1);
         let raster = soe_features::RasterConfig::default();
@@ -399,5 +452,51 @@ mod tests {
         assert!(e.contains("nope"), "{e}");
         let late = VisitedState { log_index: s.ego.len() - 10, ..v };
         assert!(data.add_visited(&[late], 20).is_err());
+    }
+
+    #[test]
+    fn a_teacher_labelled_state_learns_the_teachers_plan() {
+        let s = builder::straight_road_scenario();
+        let cfg = SampleConfig { perturb_probability: 0.0, ..SampleConfig::default() };
+        let mut data = LogData::new(vec![s.clone()], &cfg);
+        let logged = data.len();
+        // A plan the log would never give: 1 m per step ahead, drifting 0.01 m left per step.
+        let plan: Vec<f32> = (1..=cfg.future_steps)
+            .flat_map(|i| [i as f32, 0.01 * i as f32, 0.001 * i as f32])
+            .collect();
+        // Past the log's last full future, where the log's recovery has nothing to say.
+        let k = s.ego.len() - 5;
+        let v = VisitedState {
+            scenario_id: s.id.clone(),
+            log_index: k,
+            ego: s.ego[k],
+            target: Some(plan.clone()),
+        };
+        data.add_visited(std::slice::from_ref(&v), 20).unwrap();
+        let raster = soe_features::RasterConfig::default();
+        let kind = FeatureKind::Raster(&raster, 5, 0.0);
+        let dev = crate::cpu_device();
+        let Batch::Raster { target, .. } =
+            make_batch(&data, &[logged], kind, &cfg, 0, 1, true, &dev)
+        else {
+            panic!("a raster batch")
+        };
+        let t = target.into_data().try_into_vec::<f32>().unwrap();
+        let want: Vec<f32> = (1..=cfg.future_steps / 5)
+            .flat_map(|j| {
+                let i = 5 * j - 1;
+                plan[3 * i..3 * i + 3].to_vec()
+            })
+            .collect();
+        assert_eq!(t, want, "every 5th step of the plan");
+        // A target of the wrong length, or not finite, is an error naming the state.
+        let short = VisitedState { target: Some(plan[..30].to_vec()), ..v.clone() };
+        let e = data.add_visited(&[short], 20).unwrap_err().to_string();
+        assert!(e.contains(&s.id) && e.contains("30 values"), "{e}");
+        let mut nan = plan.clone();
+        nan[7] = f32::NAN;
+        assert!(data.add_visited(&[VisitedState { target: Some(nan), ..v.clone() }], 20).is_err());
+        let past = VisitedState { log_index: s.ego.len(), ..v };
+        assert!(data.add_visited(&[past], 20).is_err());
     }
 }

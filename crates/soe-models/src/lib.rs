@@ -26,7 +26,7 @@ pub mod planner;
 pub mod profile;
 pub mod train;
 
-pub use profile::{DaggerConfig, TrainProfile};
+pub use profile::{DaggerConfig, DaggerTeacher, TrainProfile};
 pub use train::{EpochReport, PlannerKind, TrainConfig, train, train_from};
 
 /// Errors of training and loading models.

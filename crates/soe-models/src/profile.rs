@@ -19,8 +19,8 @@ pub struct TrainProfile {
 }
 
 /// Closed-loop data aggregation (DAgger; Ross et al. 2011): drive a trained expert closed loop
-/// on the training scenarios, label the states it reaches with the logged expert's recovery
-/// from there, add them to the log's samples and fine-tune; each round drives the last.
+/// on the training scenarios, label the states it reaches with a teacher's plan from there,
+/// add them to the log's samples and fine-tune; each round drives the last.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct DaggerConfig {
@@ -40,6 +40,34 @@ pub struct DaggerConfig {
     /// Steps over which a visited state's target returns to the expert's path (Hermite, as
     /// `SampleConfig::recovery_steps`).
     pub recovery_steps: usize,
+    /// Who labels the visited states. Left out of the file (and of the `dagger-KEY` folder's
+    /// key) when it is the log, so runs made before the field existed keep their folders.
+    #[serde(default, skip_serializing_if = "DaggerTeacher::is_log")]
+    pub teacher: DaggerTeacher,
+}
+
+/// The teacher of closed-loop data aggregation.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum DaggerTeacher {
+    /// The logged expert's Hermite recovery from the nearest logged pose onto its path: knows
+    /// the route the human took but not the agents around the visited state, and has nothing
+    /// to say farther than `max_offset` from the log or past the log's last full future.
+    #[default]
+    Log,
+    /// The PDM-Closed-like planner (soe-planners, on the centreline only) asked at the visited
+    /// state, its 8 s plan as the simulator's tracker drives it: every `every`-th state is
+    /// labelled, wherever it is,
+    /// with a plan that keeps its gap to the agents there (`max_offset` and `max_heading` do
+    /// not apply).
+    Pdm,
+}
+
+impl DaggerTeacher {
+    /// Whether this is the log's recovery (the default, not written).
+    pub fn is_log(&self) -> bool {
+        *self == Self::Log
+    }
 }
 
 impl Default for DaggerConfig {
@@ -52,6 +80,7 @@ impl Default for DaggerConfig {
             max_offset: 4.0,
             max_heading: 0.8,
             recovery_steps: 20,
+            teacher: DaggerTeacher::Log,
         }
     }
 }

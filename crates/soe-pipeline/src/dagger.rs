@@ -1,7 +1,8 @@
 //! Closed-loop data aggregation (`--with dagger`, off by default): each selected expert is
 //! driven closed loop (non-reactive) on the training split, the states it reaches are labelled
-//! with the logged expert's recovery from there onto its path (the teacher that can be asked
-//! anywhere near the log), added to the log's samples, and the expert is fine-tuned on the
+//! by a teacher (the profile's `dagger.teacher`: the logged expert's recovery from there onto
+//! its path, which can be asked anywhere near the log, or the PDM-Closed-like planner, which
+//! can be asked anywhere), added to the log's samples, and the expert is fine-tuned on the
 //! union; each round drives the previous round's last epoch. The resulting runs go through
 //! the same selection and composition as the plain ones, as planner `<name>-dagger`.
 //!
@@ -16,9 +17,11 @@ use crate::stages::{Ctx, TrainedRun, in_parallel};
 use serde::{Deserialize, Serialize};
 use soe_eval::{EvalConfig, ScenarioSet};
 use soe_models::data::{LogData, VisitedState};
-use soe_models::{DaggerConfig, PlannerKind, TrainConfig};
+use soe_models::{DaggerConfig, DaggerTeacher, PlannerKind, TrainConfig};
 use soe_scenario::geometry::angle_diff;
-use soe_scenario::{AgentMode, Scenario, SimLog};
+use soe_scenario::{AgentMode, MapIndex, Scenario, SimLog};
+use soe_sim::controller::TwoStageController;
+use soe_sim::{HISTORY_BUFFER_SIZE, HistoryBuffer, Planner, PlannerInitialization, PlannerInput};
 use soe_synth::Split;
 use std::path::{Path, PathBuf};
 
@@ -76,10 +79,101 @@ pub(crate) fn visited_states(
                 scenario_id: scenario.id.clone(),
                 log_index: k,
                 ego: step.ego,
+                target: None,
             });
         }
     }
     out
+}
+
+/// Every `every`-th state of `log` (while the scene has a log index) labelled by `teacher`
+/// asked there: its plan as the simulator's controller drives it for `future` steps from the
+/// state, in the state's frame, rounded to 1 cm and 1 mrad (what `visited.json` keeps). A
+/// state the teacher fails at, or whose plan cannot be tracked, is left out.
+pub(crate) fn teacher_states(
+    teacher: &mut dyn Planner,
+    scenario: &Scenario,
+    map: &MapIndex,
+    log: &SimLog,
+    every: usize,
+    future: usize,
+) -> Vec<VisitedState> {
+    let init = PlannerInitialization {
+        slot: 0,
+        scenario,
+        map,
+        route_roadblocks: &scenario.route.roadblocks,
+        mission_goal: scenario.mission_goal,
+        vehicle: &log.vehicle,
+    };
+    if !teacher.initialize(&[init]).first().is_some_and(|r| r.is_ok()) {
+        return Vec::new();
+    }
+    let at: Vec<usize> = (0..log.steps.len())
+        .filter(|&i| {
+            let it = log.steps[i].iteration;
+            it % every.max(1) == 0 && scenario.t0_index + it < scenario.ego.len()
+        })
+        .collect();
+    let histories: Vec<HistoryBuffer> = at
+        .iter()
+        .map(|&i| {
+            let mut h = HistoryBuffer::new();
+            for st in &log.steps[(i + 1).saturating_sub(HISTORY_BUFFER_SIZE)..=i] {
+                h.push(st.ego, st.agents.clone());
+            }
+            h
+        })
+        .collect();
+    let inputs: Vec<PlannerInput<'_>> = at
+        .iter()
+        .zip(&histories)
+        .map(|(&i, history)| PlannerInput {
+            slot: 0,
+            iteration: log.steps[i].iteration,
+            timestamp_us: log.steps[i].ego.timestamp_us,
+            history,
+            traffic_lights: &log.steps[i].traffic_lights,
+            scenario,
+            map,
+            vehicle: &log.vehicle,
+        })
+        .collect();
+    let controller = TwoStageController::nuplan().with_vehicle(&log.vehicle);
+    let plans = teacher.plan(&inputs);
+    at.iter()
+        .zip(plans)
+        .filter_map(|(&i, plan)| {
+            let ego = log.steps[i].ego;
+            let reference = controller.tracker.prepare(&plan.ok()?).ok()?;
+            let frame = soe_features::EgoFrame::new(ego.pose);
+            let mut e = ego;
+            let mut target = Vec::with_capacity(3 * future);
+            for k in 1..=future {
+                e = controller
+                    .step_with_reference(&e, &reference, ego.timestamp_us + 100_000 * k as i64)
+                    .ok()?;
+                let p = frame.pose(e.pose);
+                let round = |v: f64, per: f64| ((v * per).round() / per) as f32;
+                target.extend([round(p.x, 100.0), round(p.y, 100.0), round(p.heading, 1000.0)]);
+            }
+            target.iter().all(|v| v.is_finite()).then(|| VisitedState {
+                scenario_id: scenario.id.clone(),
+                log_index: scenario.t0_index + log.steps[i].iteration,
+                ego,
+                target: Some(target),
+            })
+        })
+        .collect()
+}
+
+/// The PDM-Closed-like planner as a teacher: the centreline only, since with its +-1 m
+/// paths it keeps a state that is 1.5 m off the lane 1 m off it (the unit test below), and
+/// the labels would teach driving off-centre.
+fn pdm_teacher() -> soe_planners::PdmClosedPlanner {
+    let mut pdm = soe_planners::PdmClosedPlanner::default();
+    pdm.config.lateral_offsets = vec![0.0];
+    pdm
 }
 
 /// Drives `ck` closed loop on `set` and keeps the labelled states of every scenario.
@@ -94,9 +188,14 @@ fn drive(
         .with_context(|| format!("loading {}", ck.dir.display()))?;
     let eval = EvalConfig { batch, ..EvalConfig::nuplan(AgentMode::NonReactive) };
     let mut states = Vec::new();
+    let mut pdm = pdm_teacher();
+    let (history, future) = (cfg.sample.history, cfg.sample.future_steps);
     soe_eval::evaluate_batches(&mut planner, set, &eval, |b| -> Result<()> {
-        for (s, log) in b.scenarios.iter().zip(b.logs) {
-            states.extend(visited_states(s, log, d, cfg.sample.history, cfg.sample.future_steps));
+        for ((s, map), log) in b.scenarios.iter().zip(b.maps).zip(b.logs) {
+            states.extend(match d.teacher {
+                DaggerTeacher::Log => visited_states(s, log, d, history, future),
+                DaggerTeacher::Pdm => teacher_states(&mut pdm, s, map, log, d.every, future),
+            });
         }
         Ok(())
     })?;
@@ -240,6 +339,7 @@ pub(crate) fn dagger_stage(
 mod tests {
     #![allow(clippy::unwrap_used)]
     use super::*;
+    use soe_planners::PdmClosedPlanner;
     use soe_scenario::{Point, Pose, SIMLOG_FORMAT_VERSION, SimStep, VehicleParameters, builder};
 
     /// A SimLog whose ego is the log's, moved `lateral(i)` metres to the left at iteration i.
@@ -294,5 +394,43 @@ mod tests {
         assert_eq!(got.len(), want);
         // Far off the road: nothing to learn from the log.
         assert!(visited_states(&s, &drifting_log(&s, |_| 6.0), &d, 20, 80).is_empty());
+    }
+
+    #[test]
+    fn the_pdm_teacher_labels_every_state_with_a_plan_from_it_back_to_the_lane() {
+        let s = builder::straight_road_scenario();
+        let map = MapIndex::new(&s.map);
+        // 1.5 m left of the log all along, past where the log's recovery has a future.
+        let log = drifting_log(&s, |_| 1.5);
+        let got = teacher_states(&mut pdm_teacher(), &s, &map, &log, 5, 80);
+        let want = (0..s.num_iterations()).filter(|i| i % 5 == 0).count();
+        assert_eq!(got.len(), want, "every 5th state, to the end of the log");
+        assert!(got.iter().any(|v| v.log_index + 80 >= s.ego.len()));
+        for v in &got {
+            let it = v.log_index - s.t0_index;
+            assert_eq!(log.steps[it].ego, v.ego, "iteration {it}");
+            let t = v.target.as_ref().unwrap();
+            assert_eq!(t.len(), 240);
+            // The plan starts at the state (one step of travel) and is back near the lane's
+            // centre (1.5 m to the right), parallel to it, by 8 s.
+            assert!(
+                t[0] > 0.0 && t[0] < (0.1 * v.ego.vx + 0.3) as f32 && t[1].abs() < 0.2,
+                "{:?}",
+                &t[..3]
+            );
+            let (y, h) = (t[3 * 79 + 1], t[3 * 79 + 2]);
+            assert!((-1.8..=-1.2).contains(&y) && h.abs() < 0.05, "iteration {it}: y {y} h {h}");
+        }
+        // With PDM's +-1 m paths the same state is kept 1 m off the lane's centre.
+        let off = teacher_states(&mut PdmClosedPlanner::default(), &s, &map, &log, 5, 80);
+        let y = off[0].target.as_ref().unwrap()[3 * 79 + 1];
+        assert!((-0.7..=-0.3).contains(&y), "with the offset paths: y {y}");
+        // The labels round-trip through visited.json's format.
+        let text = serde_json::to_string(&got).unwrap();
+        let back: Vec<VisitedState> = serde_json::from_str(&text).unwrap();
+        let targets = |v: &[VisitedState]| -> Vec<(usize, Vec<f32>)> {
+            v.iter().map(|v| (v.log_index, v.target.clone().unwrap_or_default())).collect()
+        };
+        assert!(targets(&back) == targets(&got), "the targets change through JSON");
     }
 }
