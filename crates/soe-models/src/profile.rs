@@ -61,6 +61,9 @@ pub enum DaggerTeacher {
     /// with a plan that keeps its gap to the agents there (`max_offset` and `max_heading` do
     /// not apply).
     Pdm,
+    /// The log's recovery where it has one (as `Log`), the PDM-Closed-like planner's plan (as
+    /// `Pdm`) at every other `every`-th state: off the log, or past its last full future.
+    LogOrPdm,
 }
 
 impl DaggerTeacher {

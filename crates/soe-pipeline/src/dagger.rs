@@ -167,6 +167,19 @@ pub(crate) fn teacher_states(
         .collect()
 }
 
+/// The states of `log` in time order: those of `from_log`, and those of `from_pdm` at the
+/// other iterations (a state's time stamp is its iteration's).
+fn log_or_pdm(from_log: Vec<VisitedState>, from_pdm: Vec<VisitedState>) -> Vec<VisitedState> {
+    let labelled: std::collections::HashSet<i64> =
+        from_log.iter().map(|v| v.ego.timestamp_us).collect();
+    let mut all: Vec<VisitedState> = from_log
+        .into_iter()
+        .chain(from_pdm.into_iter().filter(|v| !labelled.contains(&v.ego.timestamp_us)))
+        .collect();
+    all.sort_by_key(|v| v.ego.timestamp_us);
+    all
+}
+
 /// The PDM-Closed-like planner as a teacher: the centreline only, since with its +-1 m
 /// paths it keeps a state that is 1.5 m off the lane 1 m off it (the unit test below), and
 /// the labels would teach driving off-centre.
@@ -192,9 +205,13 @@ fn drive(
     let (history, future) = (cfg.sample.history, cfg.sample.future_steps);
     soe_eval::evaluate_batches(&mut planner, set, &eval, |b| -> Result<()> {
         for ((s, map), log) in b.scenarios.iter().zip(b.maps).zip(b.logs) {
+            let mut ask_pdm = || teacher_states(&mut pdm, s, map, log, d.every, future);
             states.extend(match d.teacher {
                 DaggerTeacher::Log => visited_states(s, log, d, history, future),
-                DaggerTeacher::Pdm => teacher_states(&mut pdm, s, map, log, d.every, future),
+                DaggerTeacher::Pdm => ask_pdm(),
+                DaggerTeacher::LogOrPdm => {
+                    log_or_pdm(visited_states(s, log, d, history, future), ask_pdm())
+                }
             });
         }
         Ok(())
@@ -421,6 +438,17 @@ mod tests {
             let (y, h) = (t[3 * 79 + 1], t[3 * 79 + 2]);
             assert!((-1.8..=-1.2).contains(&y) && h.abs() < 0.05, "iteration {it}: y {y} h {h}");
         }
+        // Mixed: the log's recovery where it has one, PDM's plan past the log's full future.
+        let near = drifting_log(&s, |i| 0.05 * i as f64);
+        let d = DaggerConfig { every: 5, max_offset: 3.0, ..DaggerConfig::default() };
+        let from_log = visited_states(&s, &near, &d, 20, 80);
+        let mixed = log_or_pdm(
+            from_log.clone(),
+            teacher_states(&mut pdm_teacher(), &s, &map, &near, 5, 80),
+        );
+        assert_eq!(mixed.len(), want);
+        assert_eq!(mixed.iter().filter(|v| v.target.is_none()).count(), from_log.len());
+        assert!(mixed.windows(2).all(|w| w[0].ego.timestamp_us < w[1].ego.timestamp_us));
         // With PDM's +-1 m paths the same state is kept 1 m off the lane's centre.
         let off = teacher_states(&mut PdmClosedPlanner::default(), &s, &map, &log, 5, 80);
         let y = off[0].target.as_ref().unwrap()[3 * 79 + 1];
