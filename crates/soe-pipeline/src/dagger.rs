@@ -19,6 +19,7 @@ use soe_eval::{EvalConfig, ScenarioSet};
 use soe_models::data::{LogData, VisitedState};
 use soe_models::{DaggerConfig, DaggerTeacher, PlannerKind, TrainConfig};
 use soe_scenario::geometry::angle_diff;
+use soe_scenario::shapes::ConvexShape;
 use soe_scenario::{AgentMode, MapIndex, Scenario, SimLog};
 use soe_sim::controller::TwoStageController;
 use soe_sim::{HISTORY_BUFFER_SIZE, HistoryBuffer, Planner, PlannerInitialization, PlannerInput};
@@ -88,8 +89,10 @@ pub(crate) fn visited_states(
 
 /// Every `every`-th state of `log` (while the scene has a log index) labelled by `teacher`
 /// asked there: its plan as the simulator's controller drives it for `future` steps from the
-/// state, in the state's frame, rounded to 1 cm and 1 mrad (what `visited.json` keeps). A
-/// state the teacher fails at, or whose plan cannot be tracked, is left out.
+/// state, in the state's frame, rounded to 1 cm and 1 mrad (what `visited.json` keeps). Left
+/// out: a state whose ego box overlaps an agent's (PDM ignores the agents it already overlaps,
+/// so its plan from inside a collision drives on through them), and one the teacher fails at
+/// or whose plan cannot be tracked.
 pub(crate) fn teacher_states(
     teacher: &mut dyn Planner,
     scenario: &Scenario,
@@ -112,7 +115,9 @@ pub(crate) fn teacher_states(
     let at: Vec<usize> = (0..log.steps.len())
         .filter(|&i| {
             let it = log.steps[i].iteration;
-            it % every.max(1) == 0 && scenario.t0_index + it < scenario.ego.len()
+            it % every.max(1) == 0
+                && scenario.t0_index + it < scenario.ego.len()
+                && !in_collision(&log.vehicle, &log.steps[i])
         })
         .collect();
     let histories: Vec<HistoryBuffer> = at
@@ -165,6 +170,14 @@ pub(crate) fn teacher_states(
             })
         })
         .collect()
+}
+
+/// Whether the ego's box at `step` overlaps an agent's.
+fn in_collision(vehicle: &soe_scenario::VehicleParameters, step: &soe_scenario::SimStep) -> bool {
+    let Some(ego) = ConvexShape::hull(&vehicle.footprint(step.ego.pose)) else { return false };
+    step.agents.iter().any(|a| {
+        ConvexShape::oriented_box(a.pose, a.length, a.width).is_some_and(|b| b.intersects(&ego))
+    })
 }
 
 /// The states of `log` in time order: those of `from_log`, and those of `from_pdm` at the
@@ -357,7 +370,10 @@ mod tests {
     #![allow(clippy::unwrap_used)]
     use super::*;
     use soe_planners::PdmClosedPlanner;
-    use soe_scenario::{Point, Pose, SIMLOG_FORMAT_VERSION, SimStep, VehicleParameters, builder};
+    use soe_scenario::{
+        AgentType, ObservedAgent, Point, Pose, SIMLOG_FORMAT_VERSION, SimStep, VehicleParameters,
+        builder,
+    };
 
     /// A SimLog whose ego is the log's, moved `lateral(i)` metres to the left at iteration i.
     fn drifting_log(s: &Scenario, lateral: impl Fn(usize) -> f64) -> SimLog {
@@ -438,6 +454,24 @@ mod tests {
             let (y, h) = (t[3 * 79 + 1], t[3 * 79 + 2]);
             assert!((-1.8..=-1.2).contains(&y) && h.abs() < 0.05, "iteration {it}: y {y} h {h}");
         }
+        // A state inside an agent's box is not labelled: PDM would drive on through it.
+        let mut hit = log.clone();
+        for st in &mut hit.steps[10..=20] {
+            let centre = hit.vehicle.center_pose(st.ego.pose);
+            st.agents.push(ObservedAgent {
+                track_id: 7,
+                agent_type: AgentType::Vehicle,
+                pose: centre,
+                length: 4.0,
+                width: 2.0,
+                vx: 0.0,
+                vy: 0.0,
+            });
+        }
+        let kept = teacher_states(&mut pdm_teacher(), &s, &map, &hit, 5, 80);
+        let its: Vec<usize> = kept.iter().map(|v| v.log_index - s.t0_index).collect();
+        assert_eq!(kept.len(), want - 3, "{its:?}");
+        assert!(its.iter().all(|i| !(10..=20).contains(i)), "{its:?}");
         // Mixed: the log's recovery where it has one, PDM's plan past the log's full future.
         let near = drifting_log(&s, |i| 0.05 * i as f64);
         let d = DaggerConfig { every: 5, max_offset: 3.0, ..DaggerConfig::default() };
