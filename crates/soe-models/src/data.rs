@@ -421,6 +421,18 @@ mod tests {
         assert!(!text.contains("curve"), "{text}");
     }
 
+    /// The raster target (every 0.5 s) of item `item`.
+    fn raster_target(data: &LogData, item: usize, cfg: &SampleConfig) -> Vec<f32> {
+        let raster = soe_features::RasterConfig::default();
+        let kind = FeatureKind::Raster(&raster, 5, 0.0);
+        let dev = crate::cpu_device();
+        let Batch::Raster { target, .. } = make_batch(data, &[item], kind, cfg, 0, 1, true, &dev)
+        else {
+            panic!("a raster batch")
+        };
+        target.into_data().try_into_vec::<f32>().unwrap()
+    }
+
     #[test]
     fn visited_states_are_samples_whose_target_leaves_from_them() {
         let s = builder::straight_road_scenario();
@@ -434,15 +446,7 @@ mod tests {
         let v = VisitedState { scenario_id: s.id.clone(), log_index: k, ego, target: None };
         data.add_visited(std::slice::from_ref(&v), 20).unwrap();
         assert_eq!(data.len(), logged + 1);
-        let raster = soe_features::RasterConfig::default();
-        let kind = FeatureKind::Raster(&raster, 5, 0.0);
-        let dev = crate::cpu_device();
-        let Batch::Raster { target, .. } =
-            make_batch(&data, &[logged], kind, &cfg, 0, 1, true, &dev)
-        else {
-            panic!("a raster batch")
-        };
-        let t = target.into_data().try_into_vec::<f32>().unwrap();
+        let t = raster_target(&data, logged, &cfg);
         // 2 m right of the log: the target (every 0.5 s) heads left, back onto the lane by 2 s.
         assert!(t[1] > 0.05 && t[1] < 2.0, "first lateral {}", t[1]);
         assert!((t[3 * 3 + 1] - 2.0).abs() < 1e-3, "at 2 s: {}", t[3 * 3 + 1]);
@@ -473,15 +477,7 @@ mod tests {
             target: Some(plan.clone()),
         };
         data.add_visited(std::slice::from_ref(&v), 20).unwrap();
-        let raster = soe_features::RasterConfig::default();
-        let kind = FeatureKind::Raster(&raster, 5, 0.0);
-        let dev = crate::cpu_device();
-        let Batch::Raster { target, .. } =
-            make_batch(&data, &[logged], kind, &cfg, 0, 1, true, &dev)
-        else {
-            panic!("a raster batch")
-        };
-        let t = target.into_data().try_into_vec::<f32>().unwrap();
+        let t = raster_target(&data, logged, &cfg);
         let want: Vec<f32> = (1..=cfg.future_steps / 5)
             .flat_map(|j| {
                 let i = 5 * j - 1;
