@@ -245,6 +245,7 @@ pub fn make_batch(
             // Training samples are the recorded expert's, measured with its vehicle.
             let recorded_ego = s.ego_vehicle_parameters();
             let visited = item.visited.and_then(|i| data.visited.get(i));
+            debug_assert_eq!(item.visited.is_some(), visited.is_some(), "item {it}");
             match visited {
                 // A visited state is already off the log: it is not perturbed again.
                 Some(v) => {
@@ -263,7 +264,10 @@ pub fn make_batch(
                     .unwrap_or_else(|_| vec![0.0; horizon * 3])
             };
             let full = match visited.map(|v| &v.target) {
-                Some(VisitedTarget::Teacher(t)) => t.clone(),
+                // `add_visited` checked the length against the data's future, which the
+                // callers build from the same settings; a mismatch learns zeros, not a panic.
+                Some(VisitedTarget::Teacher(t)) if t.len() == horizon * 3 => t.clone(),
+                Some(VisitedTarget::Teacher(_)) => vec![0.0; horizon * 3],
                 Some(VisitedTarget::Recovery(steps)) => recovery(*steps),
                 None => recovery(sample.recovery_steps),
             };

@@ -56,13 +56,14 @@ pub enum DaggerTeacher {
     #[default]
     Log,
     /// The PDM-Closed-like planner (soe-planners, on the centreline only) asked at the visited
-    /// state, its 8 s plan as the simulator's tracker drives it: every `every`-th state is
-    /// labelled, wherever it is,
-    /// with a plan that keeps its gap to the agents there (`max_offset` and `max_heading` do
-    /// not apply).
+    /// state, its plan over the samples' future as the simulator's tracker drives it: every
+    /// `every`-th state is labelled wherever it is (`max_offset` and `max_heading` do not
+    /// apply) with a plan that sees the agents there, but for states whose ego box overlaps an
+    /// agent's (PDM ignores those agents) and those whose plan fails or cannot be tracked.
     Pdm,
     /// The log's recovery where it has one (as `Log`), the PDM-Closed-like planner's plan (as
-    /// `Pdm`) at every other `every`-th state: off the log, or past its last full future.
+    /// `Pdm`, with its exclusions) at the other `every`-th states: off the log, or past its
+    /// last full future.
     LogOrPdm,
 }
 

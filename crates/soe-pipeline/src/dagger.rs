@@ -38,6 +38,11 @@ struct VisitedFile {
     states: Vec<VisitedState>,
 }
 
+/// Version of the PDM teacher's labelling (which states, which planner settings, how the plan
+/// is executed and rounded); raise it when any of these changes, so that stored labels are
+/// not reused. 2: colliding states left out.
+const TEACHER_LABELS_VERSION: u32 = 2;
+
 /// How far either way of the simulated time the nearest logged pose is searched (log steps).
 const SEARCH: usize = 40;
 
@@ -109,7 +114,8 @@ pub(crate) fn teacher_states(
         mission_goal: scenario.mission_goal,
         vehicle: &log.vehicle,
     };
-    if !teacher.initialize(&[init]).first().is_some_and(|r| r.is_ok()) {
+    if let Some(Err(e)) = teacher.initialize(&[init]).first() {
+        tracing::warn!("dagger: the teacher cannot start on {}: {e}; no labels", scenario.id);
         return Vec::new();
     }
     let at: Vec<usize> = (0..log.steps.len())
@@ -175,9 +181,7 @@ pub(crate) fn teacher_states(
 /// Whether the ego's box at `step` overlaps an agent's.
 fn in_collision(vehicle: &soe_scenario::VehicleParameters, step: &soe_scenario::SimStep) -> bool {
     let Some(ego) = ConvexShape::hull(&vehicle.footprint(step.ego.pose)) else { return false };
-    step.agents.iter().any(|a| {
-        ConvexShape::oriented_box(a.pose, a.length, a.width).is_some_and(|b| b.intersects(&ego))
-    })
+    step.agents.iter().any(|a| soe_planners::pdm::overlaps_ego(&ego, a))
 }
 
 /// The states of `log` in time order: those of `from_log`, and those of `from_pdm` at the
@@ -268,7 +272,11 @@ fn round_config(base: &TrainConfig, d: &DaggerConfig) -> TrainConfig {
 /// the number of rounds, so that asking for more rounds resumes after the ones done.
 fn dagger_dir(run: &Path, d: &DaggerConfig, start: &Checkpoint) -> Result<PathBuf> {
     let keyed = DaggerConfig { rounds: 0, ..d.clone() };
-    let text = format!("{}\n{}", serde_json::to_string(&keyed)?, start.model_key);
+    let mut text = format!("{}\n{}", serde_json::to_string(&keyed)?, start.model_key);
+    // A teacher's labels are stored, not recomputed: its code's version is part of the key.
+    if !d.teacher.is_log() {
+        text.push_str(&format!("\nteacher labels v{TEACHER_LABELS_VERSION}"));
+    }
     Ok(run.join(format!("dagger-{}", &crate::cache::key_of(text.as_bytes())[..12])))
 }
 

@@ -79,13 +79,19 @@ struct Forecast {
     per_step: Vec<Vec<ObservedAgent>>,
 }
 
+/// Whether `agent`'s box overlaps the ego's (`ego`: the hull of its footprint): PDM ignores
+/// such tracks (its object manager), so it plans from inside a collision as if it were free.
+pub fn overlaps_ego(ego: &ConvexShape, agent: &ObservedAgent) -> bool {
+    ConvexShape::oriented_box(agent.pose, agent.length, agent.width)
+        .is_some_and(|b| ego.intersects(&b))
+}
+
 fn forecast(agents: &[ObservedAgent], ego_shape: Option<&ConvexShape>, steps: usize) -> Forecast {
     let mut kept = Vec::new();
     let mut boxes = Vec::new();
     for a in agents {
-        let Some(b0) = ConvexShape::oriented_box(a.pose, a.length, a.width) else { continue };
         // Tracks already overlapping the ego are ignored (PDM's object manager).
-        if ego_shape.is_some_and(|e| e.intersects(&b0)) {
+        if ego_shape.is_some_and(|e| overlaps_ego(e, a)) {
             continue;
         }
         let per: Vec<ConvexShape> = (0..=steps)
