@@ -7,9 +7,10 @@
 //! the same selection and composition as the plain ones, as planner `<name>-dagger`.
 //!
 //! Everything lands under the plain run's folder, `seed-S/dagger-KEY/round-R/` (KEY: the
-//! profile's `dagger` settings but the round count, and the start checkpoint's bytes): the visited states
-//! (`visited.json`, written atomically before training) and the round's epochs, so an
-//! interrupted run resumes where it stopped.
+//! profile's `dagger` settings but the round count, the start checkpoint's bytes and, for a
+//! PDM teacher, its labelling version): the visited states (`visited.json`, written
+//! atomically before training) and the round's epochs, so an interrupted run resumes where it
+//! stopped.
 
 use crate::cache::Checkpoint;
 use crate::error::{Context, Result};
