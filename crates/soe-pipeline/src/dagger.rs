@@ -21,7 +21,7 @@ use soe_models::data::{LogData, VisitedState};
 use soe_models::{DaggerConfig, DaggerTeacher, PlannerKind, TrainConfig};
 use soe_scenario::geometry::angle_diff;
 use soe_scenario::shapes::ConvexShape;
-use soe_scenario::{AgentMode, MapIndex, Scenario, SimLog};
+use soe_scenario::{AgentMode, MapIndex, Scenario, SimLog, SimStep};
 use soe_sim::controller::TwoStageController;
 use soe_sim::{HISTORY_BUFFER_SIZE, HistoryBuffer, Planner, PlannerInitialization, PlannerInput};
 use soe_synth::Split;
@@ -98,7 +98,8 @@ pub(crate) fn visited_states(
 /// state, in the state's frame, rounded to 1 cm and 1 mrad (what `visited.json` keeps). Left
 /// out: a state whose ego box overlaps an agent's (PDM ignores the agents it already overlaps,
 /// so its plan from inside a collision drives on through them), and one the teacher fails at
-/// or whose plan cannot be tracked.
+/// or whose plan cannot be tracked, and one `skip` says another teacher labels (the teacher
+/// is not asked there).
 pub(crate) fn teacher_states(
     teacher: &mut dyn Planner,
     scenario: &Scenario,
@@ -106,6 +107,7 @@ pub(crate) fn teacher_states(
     log: &SimLog,
     every: usize,
     future: usize,
+    skip: &dyn Fn(&SimStep) -> bool,
 ) -> Vec<VisitedState> {
     let init = PlannerInitialization {
         slot: 0,
@@ -124,6 +126,7 @@ pub(crate) fn teacher_states(
             let it = log.steps[i].iteration;
             it % every.max(1) == 0
                 && scenario.t0_index + it < scenario.ego.len()
+                && !skip(&log.steps[i])
                 && !in_collision(&log.vehicle, &log.steps[i])
         })
         .collect();
@@ -180,20 +183,22 @@ pub(crate) fn teacher_states(
 }
 
 /// Whether the ego's box at `step` overlaps an agent's.
-fn in_collision(vehicle: &soe_scenario::VehicleParameters, step: &soe_scenario::SimStep) -> bool {
+fn in_collision(vehicle: &soe_scenario::VehicleParameters, step: &SimStep) -> bool {
     let Some(ego) = ConvexShape::hull(&vehicle.footprint(step.ego.pose)) else { return false };
     step.agents.iter().any(|a| soe_planners::pdm::overlaps_ego(&ego, a))
 }
 
-/// The states of `log` in time order: those of `from_log`, and those of `from_pdm` at the
-/// other iterations (a state's time stamp is its iteration's).
-fn log_or_pdm(from_log: Vec<VisitedState>, from_pdm: Vec<VisitedState>) -> Vec<VisitedState> {
+/// The states of one drive in time order: those of `from_log`, and those `ask_pdm` labels
+/// when told to skip the steps `from_log` has (a state's time stamp is its iteration's), so
+/// that PDM plans only where the log's recovery has no answer.
+fn log_or_pdm(
+    from_log: Vec<VisitedState>,
+    ask_pdm: impl FnOnce(&dyn Fn(&SimStep) -> bool) -> Vec<VisitedState>,
+) -> Vec<VisitedState> {
     let labelled: std::collections::HashSet<i64> =
         from_log.iter().map(|v| v.ego.timestamp_us).collect();
-    let mut all: Vec<VisitedState> = from_log
-        .into_iter()
-        .chain(from_pdm.into_iter().filter(|v| !labelled.contains(&v.ego.timestamp_us)))
-        .collect();
+    let from_pdm = ask_pdm(&|st| labelled.contains(&st.ego.timestamp_us));
+    let mut all: Vec<VisitedState> = from_log.into_iter().chain(from_pdm).collect();
     all.sort_by_key(|v| v.ego.timestamp_us);
     all
 }
@@ -223,12 +228,14 @@ fn drive(
     let (history, future) = (cfg.sample.history, cfg.sample.future_steps);
     soe_eval::evaluate_batches(&mut planner, set, &eval, |b| -> Result<()> {
         for ((s, map), log) in b.scenarios.iter().zip(b.maps).zip(b.logs) {
-            let mut ask_pdm = || teacher_states(&mut pdm, s, map, log, d.every, future);
+            let mut ask_pdm = |skip: &dyn Fn(&SimStep) -> bool| {
+                teacher_states(&mut pdm, s, map, log, d.every, future, skip)
+            };
             states.extend(match d.teacher {
                 DaggerTeacher::Log => visited_states(s, log, d, history, future),
-                DaggerTeacher::Pdm => ask_pdm(),
+                DaggerTeacher::Pdm => ask_pdm(&|_| false),
                 DaggerTeacher::LogOrPdm => {
-                    log_or_pdm(visited_states(s, log, d, history, future), ask_pdm())
+                    log_or_pdm(visited_states(s, log, d, history, future), ask_pdm)
                 }
             });
         }
@@ -444,7 +451,7 @@ mod tests {
         let map = MapIndex::new(&s.map);
         // 1.5 m left of the log all along, past where the log's recovery has a future.
         let log = drifting_log(&s, |_| 1.5);
-        let got = teacher_states(&mut pdm_teacher(), &s, &map, &log, 5, 80);
+        let got = teacher_states(&mut pdm_teacher(), &s, &map, &log, 5, 80, &|_| false);
         let want = (0..s.num_iterations()).filter(|i| i % 5 == 0).count();
         assert_eq!(got.len(), want, "every 5th state, to the end of the log");
         assert!(got.iter().any(|v| v.log_index + 80 >= s.ego.len()));
@@ -477,7 +484,7 @@ mod tests {
                 vy: 0.0,
             });
         }
-        let kept = teacher_states(&mut pdm_teacher(), &s, &map, &hit, 5, 80);
+        let kept = teacher_states(&mut pdm_teacher(), &s, &map, &hit, 5, 80, &|_| false);
         let its: Vec<usize> = kept.iter().map(|v| v.log_index - s.t0_index).collect();
         assert_eq!(kept.len(), want - 3, "{its:?}");
         assert!(its.iter().all(|i| !(10..=20).contains(i)), "{its:?}");
@@ -485,15 +492,15 @@ mod tests {
         let near = drifting_log(&s, |i| 0.05 * i as f64);
         let d = DaggerConfig { every: 5, max_offset: 3.0, ..DaggerConfig::default() };
         let from_log = visited_states(&s, &near, &d, 20, 80);
-        let mixed = log_or_pdm(
-            from_log.clone(),
-            teacher_states(&mut pdm_teacher(), &s, &map, &near, 5, 80),
-        );
+        let mixed = log_or_pdm(from_log.clone(), |skip| {
+            teacher_states(&mut pdm_teacher(), &s, &map, &near, 5, 80, skip)
+        });
         assert_eq!(mixed.len(), want);
         assert_eq!(mixed.iter().filter(|v| v.target.is_none()).count(), from_log.len());
         assert!(mixed.windows(2).all(|w| w[0].ego.timestamp_us < w[1].ego.timestamp_us));
         // With PDM's +-1 m paths the same state is kept 1 m off the lane's centre.
-        let off = teacher_states(&mut PdmClosedPlanner::default(), &s, &map, &log, 5, 80);
+        let off =
+            teacher_states(&mut PdmClosedPlanner::default(), &s, &map, &log, 5, 80, &|_| false);
         let y = off[0].target.as_ref().unwrap()[3 * 79 + 1];
         assert!((-0.7..=-0.3).contains(&y), "with the offset paths: y {y}");
         // The labels round-trip through visited.json's format.
