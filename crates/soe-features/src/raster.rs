@@ -91,6 +91,13 @@ impl Canvas<'_> {
     /// cannot see how far it is from the lane centre. Polygons combine by maximum, so two that
     /// share an edge leave a seam of 0.5 to 1 along it where nothing else covers it (between
     /// adjacent lanes in the route channel: their boundary stays visible).
+    ///
+    /// Each sub-row tests only the edges spanning its pixel row (an active-edge list over the
+    /// edges sorted by their low end) and each row touches only the columns its spans cover:
+    /// lane and area polygons have tens to hundreds of vertices, most of them off the row, and
+    /// testing every edge on every sub-row was a third of a RasterCnn closed-loop step. The
+    /// crossings per sub-row are the same set, sorted, so the image is bit-identical to
+    /// testing every edge (`fill_matches_testing_every_edge`).
     fn fill(&mut self, poly: &[Point], v: f32) {
         const SUB: usize = 4;
         let n = poly.len();
@@ -98,45 +105,66 @@ impl Canvas<'_> {
             return;
         }
         let pts: Vec<(f64, f64)> = poly.iter().map(|p| self.px(*p)).collect();
-        let (ymin, ymax) = pts
-            .iter()
-            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| (a.min(p.1), b.max(p.1)));
-        if ymax < 0.0 || ymin > self.size as f64 {
+        let (xmin, xmax, ymin, ymax) = pts.iter().fold(
+            (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY),
+            |(a, b, c, d), p| (a.min(p.0), b.max(p.0), c.min(p.1), d.max(p.1)),
+        );
+        let lim = self.size as f64;
+        if ymax < 0.0 || ymin > lim || xmax < 0.0 || xmin > lim {
             return;
         }
+        // Non-horizontal edges as (low end, high end) by row, sorted by the low end's row.
+        let mut edges: Vec<((f64, f64), (f64, f64))> = (0..n)
+            .filter_map(|i| {
+                let (a, b) = (pts[i], pts[(i + 1) % n]);
+                let (lo, hi) = if a.1 < b.1 { (a, b) } else { (b, a) };
+                (lo.1 < hi.1).then_some((lo, hi))
+            })
+            .collect();
+        edges.sort_by(|a, b| a.0.1.total_cmp(&b.0.1));
         let r0 = ymin.max(0.0).floor() as usize;
         let r1 = (ymax.ceil() as usize).min(self.size);
         let mut cover = vec![0.0f64; self.size];
         let mut xs: Vec<f64> = Vec::new();
+        let mut active: Vec<usize> = Vec::new();
+        let mut next = 0;
         for row in r0..r1 {
-            cover.iter_mut().for_each(|c| *c = 0.0);
+            let (top, bottom) = (row as f64, row as f64 + 1.0);
+            while next < edges.len() && edges[next].0.1 < bottom {
+                active.push(next);
+                next += 1;
+            }
+            active.retain(|&e| edges[e].1.1 > top);
+            let (mut cmin, mut cmax) = (self.size, 0);
             for sub in 0..SUB {
                 let y = row as f64 + (sub as f64 + 0.5) / SUB as f64;
                 xs.clear();
-                for i in 0..n {
-                    let (a, b) = (pts[i], pts[(i + 1) % n]);
-                    let (lo, hi) = if a.1 < b.1 { (a, b) } else { (b, a) };
+                for &e in &active {
+                    let (lo, hi) = edges[e];
                     if lo.1 <= y && y < hi.1 {
                         xs.push(lo.0 + (y - lo.1) * (hi.0 - lo.0) / (hi.1 - lo.1));
                     }
                 }
                 xs.sort_by(f64::total_cmp);
                 for pair in xs.chunks_exact(2) {
-                    let (xa, xb) = (pair[0].max(0.0), pair[1].min(self.size as f64));
+                    let (xa, xb) = (pair[0].max(0.0), pair[1].min(lim));
                     if xb <= xa {
                         continue;
                     }
                     let (c0, c1) = (xa.floor() as usize, (xb.ceil() as usize).min(self.size));
+                    (cmin, cmax) = (cmin.min(c0), cmax.max(c1));
                     for (col, c) in cover.iter_mut().enumerate().take(c1).skip(c0) {
                         let overlap = (xb.min(col as f64 + 1.0) - xa.max(col as f64)).max(0.0);
                         *c += overlap / SUB as f64;
                     }
                 }
             }
-            for (col, c) in cover.iter().enumerate() {
+            for (col, c) in cover.iter_mut().enumerate().take(cmax).skip(cmin) {
                 if *c > 1e-6 {
-                    self.put(col as isize, row as isize, v * c.min(1.0) as f32);
+                    let i = row * self.size + col;
+                    self.buf[i] = self.buf[i].max(v * c.min(1.0) as f32);
                 }
+                *c = 0.0;
             }
         }
     }
@@ -293,6 +321,80 @@ mod tests {
     use super::*;
     use crate::scene::LogObservations;
     use soe_scenario::{MapIndex, builder};
+
+    /// `Canvas::fill` as it was before its active-edge list: every edge tested on every
+    /// sub-row, every column of every row visited.
+    fn fill_every_edge(c: &mut Canvas<'_>, poly: &[Point], v: f32) {
+        const SUB: usize = 4;
+        let n = poly.len();
+        if n < 3 {
+            return;
+        }
+        let pts: Vec<(f64, f64)> = poly.iter().map(|p| c.px(*p)).collect();
+        let (ymin, ymax) = pts
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| (a.min(p.1), b.max(p.1)));
+        if ymax < 0.0 || ymin > c.size as f64 {
+            return;
+        }
+        let r0 = ymin.max(0.0).floor() as usize;
+        let r1 = (ymax.ceil() as usize).min(c.size);
+        let mut cover = vec![0.0f64; c.size];
+        let mut xs: Vec<f64> = Vec::new();
+        for row in r0..r1 {
+            cover.iter_mut().for_each(|c| *c = 0.0);
+            for sub in 0..SUB {
+                let y = row as f64 + (sub as f64 + 0.5) / SUB as f64;
+                xs.clear();
+                for i in 0..n {
+                    let (a, b) = (pts[i], pts[(i + 1) % n]);
+                    let (lo, hi) = if a.1 < b.1 { (a, b) } else { (b, a) };
+                    if lo.1 <= y && y < hi.1 {
+                        xs.push(lo.0 + (y - lo.1) * (hi.0 - lo.0) / (hi.1 - lo.1));
+                    }
+                }
+                xs.sort_by(f64::total_cmp);
+                for pair in xs.chunks_exact(2) {
+                    let (xa, xb) = (pair[0].max(0.0), pair[1].min(c.size as f64));
+                    if xb <= xa {
+                        continue;
+                    }
+                    let (c0, c1) = (xa.floor() as usize, (xb.ceil() as usize).min(c.size));
+                    for (col, cv) in cover.iter_mut().enumerate().take(c1).skip(c0) {
+                        let overlap = (xb.min(col as f64 + 1.0) - xa.max(col as f64)).max(0.0);
+                        *cv += overlap / SUB as f64;
+                    }
+                }
+            }
+            for (col, cv) in cover.iter().enumerate() {
+                if *cv > 1e-6 {
+                    c.put(col as isize, row as isize, v * cv.min(1.0) as f32);
+                }
+            }
+        }
+    }
+
+    proptest::proptest! {
+        #[test]
+        fn fill_matches_testing_every_edge(
+            pts in proptest::collection::vec((-60.0f64..100.0, -70.0f64..70.0), 3..60),
+            v in 0.1f32..1.0,
+            ahead in 0.0f64..20.0,
+            size in 8usize..40,
+        ) {
+            let poly: Vec<Point> = pts.iter().map(|&(x, y)| Point::new(x, y)).collect();
+            let (mut a, mut b) = (vec![0.0f32; size * size], vec![0.0f32; size * size]);
+            // A first polygon under it, so that the max-combination is exercised too.
+            let under = [Point::new(0.0, -3.0), Point::new(30.0, -3.0), Point::new(30.0, 3.0)];
+            for (buf, fast) in [(&mut a, true), (&mut b, false)] {
+                let mut c = Canvas { buf, size, scale: 1.25, ahead_m: ahead };
+                for (p, val) in [(&under[..], 0.5f32), (&poly[..], v)] {
+                    if fast { c.fill(p, val) } else { fill_every_edge(&mut c, p, val) }
+                }
+            }
+            proptest::prop_assert_eq!(a, b);
+        }
+    }
 
     fn at(r: &RasterFeatures, ch: usize, col: usize, row: usize) -> f32 {
         r.data[ch * r.size * r.size + row * r.size + col]

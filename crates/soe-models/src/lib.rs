@@ -15,11 +15,13 @@ pub mod openloop;
 pub mod optim;
 pub mod perf;
 pub mod plantf;
+mod plantf_infer;
 pub mod raster_cnn;
 pub mod raster_conv;
 mod raster_infer;
 
 pub use plantf::{PlanTf, PlanTfConfig, PlanTfInput, PlanTfOutput};
+pub use plantf_infer::PlanTfInference;
 pub use raster_cnn::{RasterCnn, RasterCnnConfig};
 
 pub mod planner;

@@ -1,14 +1,14 @@
 //! The closed-loop learned planner: loads a checkpoint, builds features for every scenario of
 //! the lockstep batch, runs one forward pass on the plain (non-autodiff) device (RasterCnn's
-//! `infer`, its buffer-based trunk), takes the most
-//! likely mode and returns global trajectories.
+//! `infer`, its buffer-based trunk; PlanTf's `PlanTfInference`, the whole network on plain
+//! buffers), takes the most likely mode and returns global trajectories.
 
 use crate::batch::{raster_batch, vector_batch};
 use crate::checkpoint::{load_module, read_meta};
 use crate::meta::{PlannerKind, TrainConfig};
 use crate::plantf::PlanTfOutput;
 use crate::raster_infer::Trunk;
-use crate::{ModelError, PlanTf, RasterCnn};
+use crate::{ModelError, PlanTf, PlanTfInference, RasterCnn};
 use burn::prelude::*;
 use rayon::prelude::*;
 use soe_features::{EgoFrame, SceneView, build_raster_for, build_vector_for};
@@ -30,7 +30,8 @@ enum Net {
     /// With its conv trunk copied out once at load (`None`: not f32, run `forward`), so that
     /// no closed-loop step copies the weights again.
     Raster(RasterCnn, Option<Trunk>),
-    PlanTf(PlanTf),
+    /// With its parameters copied out once for `PlanTfInference` (`None`: run `forward`).
+    PlanTf(PlanTf, Option<PlanTfInference>),
 }
 
 /// A trained model as a `Planner`.
@@ -56,7 +57,11 @@ impl LearnedPlanner {
                 let trunk = m.trunk();
                 Net::Raster(m, trunk)
             }
-            PlannerKind::Plantf => Net::PlanTf(load_module(|| cfg.plantf.init(&device), &file)?),
+            PlannerKind::Plantf => {
+                let m: PlanTf = load_module(|| cfg.plantf.init(&device), &file)?;
+                let inference = m.inference();
+                Net::PlanTf(m, inference)
+            }
         };
         Ok(Self { name: name.into(), cfg, net, device })
     }
@@ -109,7 +114,7 @@ impl LearnedPlanner {
                     self.cfg.raster_stride(),
                 )
             }
-            Net::PlanTf(m) => {
+            Net::PlanTf(m, inference) => {
                 let vs: Vec<_> = scenes
                     .par_iter()
                     .zip(vehicles)
@@ -117,15 +122,25 @@ impl LearnedPlanner {
                     .collect::<Result<_, _>>()
                     .map_err(fail)?;
                 let refs: Vec<_> = vs.iter().collect();
-                let out = m.forward(vector_batch(&refs, vec![false; 6 * refs.len()], &self.device));
-                let best = most_likely(&out);
-                let [b, steps, _] = best.dims();
-                let v = best
-                    .into_data()
-                    .try_into_vec::<f32>()
-                    .map_err(|e| PlannerError::new(format!("{e:?}")))?;
+                let (v, steps) = match inference {
+                    Some(inf) => (inf.most_likely(&refs).map_err(PlannerError::new)?, inf.steps()),
+                    None => {
+                        let out = m.forward(vector_batch(
+                            &refs,
+                            vec![false; 6 * refs.len()],
+                            &self.device,
+                        ));
+                        let best = most_likely(&out);
+                        let [_, steps, _] = best.dims();
+                        let v = best
+                            .into_data()
+                            .try_into_vec::<f32>()
+                            .map_err(|e| PlannerError::new(format!("{e:?}")))?;
+                        (v, steps)
+                    }
+                };
                 // (x, y, cos, sin) -> (x, y, heading)
-                let mut flat = Vec::with_capacity(b * steps * 3);
+                let mut flat = Vec::with_capacity(v.len() / 4 * 3);
                 for q in v.chunks_exact(4) {
                     flat.extend_from_slice(&[q[0], q[1], q[3].atan2(q[2])]);
                 }

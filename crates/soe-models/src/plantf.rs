@@ -58,9 +58,9 @@ impl Default for PlanTfConfig {
 /// Linear, LayerNorm, ReLU, Linear.
 #[derive(Module, Debug)]
 pub struct Head {
-    a: Linear,
-    norm: LayerNorm,
-    b: Linear,
+    pub(crate) a: Linear,
+    pub(crate) norm: LayerNorm,
+    pub(crate) b: Linear,
 }
 
 impl Head {
@@ -125,29 +125,29 @@ pub struct PlanTfOutput {
 /// The network.
 #[derive(Module, Debug)]
 pub struct PlanTf {
-    history: Head,
-    type_emb: Embedding,
-    state_proj: Vec<Linear>,
-    state_pos: Embedding,
-    state_query: Embedding,
-    state_attn: MultiHeadAttention,
-    point_mlp: Head,
-    point_mlp2: Head,
-    map_type: Embedding,
-    map_route: Embedding,
-    map_light: Embedding,
-    speed_mlp: Head,
-    speed_unknown: Embedding,
-    pos_mlp: Head,
-    encoder: TransformerEncoder,
-    norm: LayerNorm,
-    mode_proj: Linear,
-    loc_head: Head,
-    pi_head: Head,
-    pred_head: Head,
-    dim: usize,
-    modes: usize,
-    steps: usize,
+    pub(crate) history: Head,
+    pub(crate) type_emb: Embedding,
+    pub(crate) state_proj: Vec<Linear>,
+    pub(crate) state_pos: Embedding,
+    pub(crate) state_query: Embedding,
+    pub(crate) state_attn: MultiHeadAttention,
+    pub(crate) point_mlp: Head,
+    pub(crate) point_mlp2: Head,
+    pub(crate) map_type: Embedding,
+    pub(crate) map_route: Embedding,
+    pub(crate) map_light: Embedding,
+    pub(crate) speed_mlp: Head,
+    pub(crate) speed_unknown: Embedding,
+    pub(crate) pos_mlp: Head,
+    pub(crate) encoder: TransformerEncoder,
+    pub(crate) norm: LayerNorm,
+    pub(crate) mode_proj: Linear,
+    pub(crate) loc_head: Head,
+    pub(crate) pi_head: Head,
+    pub(crate) pred_head: Head,
+    pub(crate) dim: usize,
+    pub(crate) modes: usize,
+    pub(crate) steps: usize,
 }
 
 impl PlanTfConfig {

@@ -16,8 +16,10 @@ use soe_sim::{Planner, PlannerError, PlannerInitialization, PlannerInput};
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
-/// Bump when anything that changes evaluation results changes (simulator, metrics, features).
-pub const EVAL_VERSION: u32 = 1;
+/// Bump when anything that changes evaluation results changes (simulator, metrics, features,
+/// a planner's inference). 2: PlanTf plans through `PlanTfInference` (`forward`'s function up
+/// to float rounding, not its bits).
+pub const EVAL_VERSION: u32 = 2;
 
 /// FNV-1a, 64 bit: stable across platforms and releases (std's hashers are not).
 pub fn fnv1a(bytes: &[u8], seed: u64) -> u64 {

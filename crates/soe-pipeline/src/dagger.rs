@@ -280,7 +280,14 @@ fn round_config(base: &TrainConfig, d: &DaggerConfig) -> TrainConfig {
 /// the number of rounds, so that asking for more rounds resumes after the ones done.
 fn dagger_dir(run: &Path, d: &DaggerConfig, start: &Checkpoint) -> Result<PathBuf> {
     let keyed = DaggerConfig { rounds: 0, ..d.clone() };
-    let mut text = format!("{}\n{}", serde_json::to_string(&keyed)?, start.model_key);
+    // The states come from driving the checkpoint: the evaluation code's version is part of
+    // the key as it is of every stored evaluation's.
+    let mut text = format!(
+        "{}\n{}\neval v{}",
+        serde_json::to_string(&keyed)?,
+        start.model_key,
+        crate::cache::EVAL_VERSION
+    );
     // A teacher's labels are stored, not recomputed: its code's version is part of the key.
     if !d.teacher.is_log() {
         text.push_str(&format!("\nteacher labels v{TEACHER_LABELS_VERSION}"));
