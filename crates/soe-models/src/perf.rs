@@ -4,7 +4,9 @@
 //! values with the padding pattern of `synthetic_plantf`), built once; each timed call runs the
 //! same code as training and `LearnedPlanner` (RasterCnn's `infer` and PlanTf's `forward` for
 //! inference; `forward`, the losses, `clip_global_norm` and the AdamW groups of `optimizer`
-//! for training). Feature building is timed separately on a real scene.
+//! for training). PlanTf's `plan` case times `PlanTfInference`, what `LearnedPlanner` runs in
+//! closed loop (the most likely plan only, padding left out); the PyTorch twin has no such
+//! case. Feature building is timed separately on a real scene.
 
 use crate::loss::{plantf_loss, raster_loss};
 use crate::optim::{clip_global_norm, optimizer};
@@ -15,6 +17,7 @@ use burn::optim::GradientsParams;
 use burn::prelude::*;
 use burn::tensor::TensorData;
 use serde::{Deserialize, Serialize};
+use soe_features::VectorFeatures;
 use soe_features::sample::SampleRng;
 use soe_features::vector::{AGENT_CHANNELS, AGENT_TYPES, MAP_CHANNELS};
 use std::hint::black_box;
@@ -44,7 +47,8 @@ impl Default for PerfOptions {
 pub struct PerfRow {
     /// `raster` or `plantf`.
     pub model: String,
-    /// `infer`, `train` (forward, loss, backward, clipping, AdamW step) or `features`.
+    /// `infer`, `plan` (PlanTf's closed-loop `PlanTfInference`), `train` (forward, loss,
+    /// backward, clipping, AdamW step) or `features`.
     pub case: String,
     /// Batch size.
     pub batch: usize,
@@ -140,6 +144,34 @@ pub fn synthetic_plantf(cfg: &TrainConfig, b: usize, hide: bool, device: &Device
     }
 }
 
+/// Synthetic vector features of `cfg`'s shapes with `synthetic_plantf`'s padding, for timing
+/// `PlanTfInference`.
+pub fn synthetic_vector(cfg: &TrainConfig, b: usize) -> Vec<VectorFeatures> {
+    let mut g = Gen(SampleRng::new(7));
+    let (a, t) = (1 + cfg.vector.max_agents, cfg.vector.history_steps);
+    let (m, p) = (cfg.vector.max_polylines, cfg.vector.polyline_points);
+    let (va, vm, vp) = SYNTH_VALID;
+    (0..b)
+        .map(|_| VectorFeatures {
+            agent_history: g.floats(a * t * AGENT_CHANNELS),
+            agent_valid: (0..a).map(|i| i < va).collect(),
+            agent_type: g.ints(a, AGENT_TYPES),
+            agent_pos: g.floats(a * 4),
+            agent_ids: (1..a as u32).collect(),
+            ego_state: g.floats(6),
+            map_points: g.floats(m * p * MAP_CHANNELS),
+            map_point_valid: (0..m * p).map(|i| i / p < vm && i % p < vp).collect(),
+            map_valid: (0..m).map(|i| i < vm).collect(),
+            map_type: g.ints(m, 3),
+            map_on_route: g.ints(m, 2),
+            map_light: g.ints(m, 4),
+            map_speed: g.floats(m),
+            map_has_speed: g.ints(m, 2).into_iter().map(|x| x == 1).collect(),
+            map_pos: g.floats(m * 4),
+        })
+        .collect()
+}
+
 /// Times inference at batch 1 and 64 and a batch-32 training step for both planners, plus
 /// feature building for one scene, on the CPU device in the current rayon pool.
 pub fn measure(opts: &PerfOptions) -> Vec<PerfRow> {
@@ -184,6 +216,16 @@ pub fn measure(opts: &PerfOptions) -> Vec<PerfRow> {
                         black_box(model.forward(x.clone()).trajectories.into_data());
                     });
                     rows.push(row(kind, "infer", b, t));
+                }
+                if let Some(inf) = model.inference() {
+                    for b in [1usize, 64] {
+                        let feats = synthetic_vector(&cfg, b);
+                        let refs: Vec<_> = feats.iter().collect();
+                        let t = timed(opts.warmup, iters(b), || {
+                            black_box(inf.most_likely(&refs).ok());
+                        });
+                        rows.push(row(kind, "plan", b, t));
+                    }
                 }
                 let dev = crate::cpu_device().autodiff();
                 dev.seed(0);

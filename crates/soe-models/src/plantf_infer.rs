@@ -24,7 +24,7 @@ use ndarray::linalg::general_mat_mul;
 use ndarray::{ArrayView2, ArrayViewMut2};
 use rayon::prelude::*;
 use soe_features::VectorFeatures;
-use soe_features::vector::{AGENT_CHANNELS, MAP_CHANNELS};
+use soe_features::vector::MAP_CHANNELS;
 
 /// LayerNorm's epsilon. Burn keeps it private; PlanTf builds every LayerNorm with the default
 /// (`LayerNormConfig` and `TransformerEncoderConfig::layer_norm_eps`, both 1e-5).
@@ -436,7 +436,7 @@ impl PlanTfInference {
                 ));
             }
         }
-        if a == 0 || self.history.a.d_in % AGENT_CHANNELS != 0 {
+        if a == 0 {
             return Err("vector features: no ego row".into());
         }
         Ok((m, p))
