@@ -11,9 +11,11 @@
 //!   only the agent-prediction head, which planning does not read);
 //! - no agent-prediction head.
 //!
-//! Samples run in parallel on the current rayon pool, each wholly on one thread with
-//! single-threaded GEMMs (ndarray's `general_mat_mul`), so the result does not depend on the
-//! thread count. Training keeps Burn's modules; `tests/plantf_infer.rs` bounds the difference.
+//! Samples run in parallel on the current rayon pool, each wholly on one thread with ndarray's
+//! `general_mat_mul` (single-threaded unless the `ndarray` feature turns on matrixmultiply's
+//! threading, which does not change its result), so the result does not depend on the thread
+//! count. Preconditions, checked: agent row 0 is the ego (as `build_vector` makes it), and
+//! the attention masks zero a padded key's weight (Burn's `min_float` -1e4). Training keeps Burn's modules; `tests/plantf_infer.rs` bounds the difference.
 
 use crate::plantf::{Head, PlanTf};
 use burn::nn::activation::Activation;
@@ -147,7 +149,8 @@ struct Attention {
 
 impl Attention {
     fn of(m: &MultiHeadAttention) -> Option<Self> {
-        if m.quiet_softmax {
+        // Leaving padded keys out is exact only if masking zeroes their weight in f32.
+        if m.quiet_softmax || m.min_float > -1e4 {
             return None;
         }
         Some(Self {
@@ -272,7 +275,8 @@ impl Table {
     fn row(&self, i: i64, what: &str) -> Result<&[f32], String> {
         usize::try_from(i)
             .ok()
-            .and_then(|i| self.rows.get(i * self.d..(i + 1) * self.d))
+            .and_then(|i| Some((i.checked_mul(self.d)?, i.checked_add(1)?.checked_mul(self.d)?)))
+            .and_then(|(lo, hi)| self.rows.get(lo..hi))
             .ok_or_else(|| format!("{what} {i} outside its embedding table"))
     }
 }
@@ -436,8 +440,13 @@ impl PlanTfInference {
                 ));
             }
         }
-        if a == 0 {
-            return Err("vector features: no ego row".into());
+        // Exactness needs the ego row as a key (it is never padding in `build_vector`) and
+        // points to pool over.
+        if a == 0 || !f.agent_valid[0] {
+            return Err("vector features: agent row 0 is not a valid ego row".into());
+        }
+        if m > 0 && p == 0 {
+            return Err("vector features: polylines without points".into());
         }
         Ok((m, p))
     }
@@ -554,6 +563,9 @@ impl PlanTfInference {
         // Decoder: one query per mode, the most likely one's trajectory.
         let modes = self.mode_proj.apply(&x, 1);
         let logits = self.pi_head.apply(&modes, self.modes);
+        if logits.iter().any(|v| !v.is_finite()) {
+            return Err("PlanTf: a mode logit is not finite".into());
+        }
         let best = logits
             .iter()
             .enumerate()

@@ -1,7 +1,7 @@
 //! `PlanTfInference` (the network on plain buffers, padding left out) against `forward` +
 //! `most_likely` (Burn's modules over the padded batch): the same plans up to rounding on real
 //! scenes with padded agents, polylines and points, at two model sizes and after a checkpoint
-//! round trip; bit-identical in 1- and 2-thread pools; a feature of the wrong size is an error.
+//! round trip; bit-identical in 1- and 2-thread pools; features it cannot take are errors.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use burn::module::Module;
@@ -124,7 +124,7 @@ fn inference_is_bit_identical_with_one_and_two_threads() {
 }
 
 #[test]
-fn features_of_the_wrong_size_are_an_error_naming_the_field() {
+fn features_it_cannot_take_are_errors_naming_the_field() {
     let dev = soe_models::cpu_device();
     let cfg = PlanTfConfig { dim: 16, modes: 2, ..Default::default() };
     let mut feats = scenes(&vector_cfg(&cfg, 12, 24));
@@ -135,4 +135,11 @@ fn features_of_the_wrong_size_are_an_error_naming_the_field() {
     assert!(err.contains("map_pos"), "{err}");
     let err = inf.most_likely(&[&feats[2]]).unwrap_err();
     assert!(err.contains("agent type 99"), "{err}");
+    // An index whose row offset overflows is the same error, not a wrapped row or a panic.
+    feats[2].agent_type[1] = 1 << 60;
+    let err = inf.most_likely(&[&feats[2]]).unwrap_err();
+    assert!(err.contains("outside its embedding table"), "{err}");
+    feats[3].agent_valid[0] = false;
+    let err = inf.most_likely(&[&feats[3]]).unwrap_err();
+    assert!(err.contains("ego row"), "{err}");
 }
