@@ -8,6 +8,7 @@
 //! closed loop (the most likely plan only, padding left out); the PyTorch twin has no such
 //! case. Feature building is timed separately on a real scene.
 
+use crate::batch::vector_batch;
 use crate::loss::{plantf_loss, raster_loss};
 use crate::optim::{clip_global_norm, optimizer};
 use crate::plantf::PlanTfInput;
@@ -102,50 +103,21 @@ impl Gen {
     }
 }
 
-fn bools<const D: usize>(v: Vec<bool>, shape: [usize; D], device: &Device) -> Tensor<D, Bool> {
-    Tensor::from_data(TensorData::new(v, shape), device)
-}
-
-fn ints<const D: usize>(v: Vec<i64>, shape: [usize; D], device: &Device) -> Tensor<D, Int> {
-    Tensor::from_data(TensorData::new(v, shape), device)
-}
-
 /// Valid agents (ego included) and polylines, and valid points per valid polyline, in the
 /// synthetic PlanTf inputs (the rest is padding), as in the PyTorch twin.
 pub const SYNTH_VALID: (usize, usize, usize) = (9, 24, 16);
 
-/// Synthetic PlanTf inputs of `cfg`'s shapes; `hide` draws the training state dropout.
+/// Synthetic PlanTf inputs of `cfg`'s shapes (`synthetic_vector` batched); `hide` draws the
+/// training state dropout.
 pub fn synthetic_plantf(cfg: &TrainConfig, b: usize, hide: bool, device: &Device) -> PlanTfInput {
-    let mut g = Gen(SampleRng::new(7));
-    let (a, t) = (1 + cfg.vector.max_agents, cfg.vector.history_steps);
-    let (m, p) = (cfg.vector.max_polylines, cfg.vector.polyline_points);
-    let (va, vm, vp) = SYNTH_VALID;
-    let agent_pad = (0..b * a).map(|i| i % a >= va).collect();
-    let map_pad = (0..b * m).map(|i| i % m >= vm).collect();
-    let point_valid = (0..b * m * p).map(|i| (i / p) % m < vm && i % p < vp).collect();
+    let mut g = Gen(SampleRng::new(8));
     let hidden = (0..b * 6).map(|i| hide && i % 6 >= 3 && g.0.unit() < 0.75).collect();
-    let has_speed: Vec<f32> = g.ints(b * m, 2).into_iter().map(|x| x as f32).collect();
-    PlanTfInput {
-        agent_history: g.f([b, a, t, AGENT_CHANNELS], device),
-        agent_pad: bools(agent_pad, [b, a], device),
-        agent_type: ints(g.ints(b * a, AGENT_TYPES), [b, a], device),
-        agent_pos: g.f([b, a, 4], device),
-        ego_state: g.f([b, 6], device),
-        ego_state_hidden: bools(hidden, [b, 6], device),
-        map_points: g.f([b, m, p, MAP_CHANNELS], device),
-        map_point_valid: bools(point_valid, [b, m, p], device),
-        map_pad: bools(map_pad, [b, m], device),
-        map_type: ints(g.ints(b * m, 3), [b, m], device),
-        map_on_route: ints(g.ints(b * m, 2), [b, m], device),
-        map_light: ints(g.ints(b * m, 4), [b, m], device),
-        map_speed: g.f([b, m, 1], device),
-        map_has_speed: Tensor::from_data(TensorData::new(has_speed, [b, m, 1]), device),
-        map_pos: g.f([b, m, 4], device),
-    }
+    let feats = synthetic_vector(cfg, b);
+    vector_batch(&feats.iter().collect::<Vec<_>>(), hidden, device)
 }
 
-/// Synthetic vector features of `cfg`'s shapes with `synthetic_plantf`'s padding, for timing
-/// `PlanTfInference`.
+/// Synthetic vector features of `cfg`'s shapes: `SYNTH_VALID` valid agents, polylines and
+/// points, the rest padding (the PyTorch twin's pattern).
 pub fn synthetic_vector(cfg: &TrainConfig, b: usize) -> Vec<VectorFeatures> {
     let mut g = Gen(SampleRng::new(7));
     let (a, t) = (1 + cfg.vector.max_agents, cfg.vector.history_steps);

@@ -286,8 +286,8 @@ impl Table {
 pub struct PlanTfInference {
     history: Mlp,
     type_emb: Table,
-    /// Per ego scalar: `Linear(1, d)` weight and bias.
-    state_proj: Vec<(Vec<f32>, Vec<f32>)>,
+    /// Per ego scalar, its `Linear(1, d)`.
+    state_proj: Vec<Dense>,
     state_pos: Table,
     state_query: Table,
     state_attn: Attention,
@@ -319,29 +319,14 @@ impl PlanTf {
     /// something it does not implement (quiet softmax, another activation).
     pub fn inference(&self) -> Option<PlanTfInference> {
         let d = self.dim;
-        let lin2 = &self.point_mlp2.a;
-        let w = floats(lin2.weight.val())?;
-        let [rows, out] = lin2.weight.dims();
-        if rows != 4 * d {
+        let lin2 = Dense::of(&self.point_mlp2.a)?;
+        if lin2.d_in != 4 * d {
             return None;
         }
-        let bias = match &lin2.bias {
-            Some(b) => Some(floats(b.val())?),
-            None => None,
-        };
-        let top = Dense { w: w[..2 * d * out].to_vec(), b: None, d_in: 2 * d, d_out: out };
-        let pool = Dense { w: w[2 * d * out..].to_vec(), b: bias, d_in: 2 * d, d_out: out };
-        let state_proj = self
-            .state_proj
-            .iter()
-            .map(|l| {
-                let b = match &l.bias {
-                    Some(b) => floats(b.val())?,
-                    None => vec![0.0; d],
-                };
-                Some((floats(l.weight.val())?, b))
-            })
-            .collect::<Option<Vec<_>>>()?;
+        let (out, (w_top, w_pool)) = (lin2.d_out, lin2.w.split_at(2 * d * lin2.d_out));
+        let top = Dense { w: w_top.to_vec(), b: None, d_in: 2 * d, d_out: out };
+        let pool = Dense { w: w_pool.to_vec(), b: lin2.b.clone(), d_in: 2 * d, d_out: out };
+        let state_proj = self.state_proj.iter().map(Dense::of).collect::<Option<Vec<_>>>()?;
         let layers = self
             .encoder
             .layers
@@ -455,9 +440,10 @@ impl PlanTfInference {
     fn ego_token(&self, ego_state: &[f32]) -> Result<Vec<f32>, String> {
         let d = self.dim;
         let mut tokens = Vec::with_capacity(6 * d);
-        for (i, ((w, b), x)) in self.state_proj.iter().zip(ego_state).enumerate() {
+        for (i, (lin, x)) in self.state_proj.iter().zip(ego_state).enumerate() {
             let pos = self.state_pos.row(i as i64, "ego scalar")?;
-            tokens.extend(w.iter().zip(b).zip(pos).map(|((w, b), p)| (x * w + b) + p));
+            let s = lin.apply(std::slice::from_ref(x), 1);
+            tokens.extend(s.iter().zip(pos).map(|(s, p)| s + p));
         }
         let q = self.state_query.row(0, "state query")?;
         Ok(self.state_attn.apply(q, 1, &tokens, self.state_proj.len()))
