@@ -13,7 +13,7 @@ use std::path::PathBuf;
 
 #[derive(Args, Debug)]
 pub struct GenArgs {
-    /// Profile: tiny, default or paper.
+    /// Profile: tiny, default, research or paper.
     #[arg(long, default_value = "default")]
     pub profile: String,
     /// A world config in RON (a `SynthConfig`: seed, per-split and per-family counts, test

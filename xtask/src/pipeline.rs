@@ -12,7 +12,7 @@ use std::time::Duration;
 
 #[derive(Args, Debug)]
 pub struct PipelineArgs {
-    /// Profile: tiny, default or paper.
+    /// Profile: tiny, default, research or paper.
     #[arg(long, default_value = "default")]
     pub profile: String,
     /// Learned planners: raster, plantf or all.

@@ -54,8 +54,9 @@ pub fn train_profile(profile: &str, file: Option<&Path>) -> Result<TrainProfile>
     let text = match profile {
         "tiny" => include_str!("../profiles/train/tiny.ron"),
         "default" => include_str!("../profiles/train/default.ron"),
+        "research" => include_str!("../profiles/train/research.ron"),
         "paper" => include_str!("../profiles/train/paper.ron"),
-        other => bail!("unknown profile '{other}' (tiny, default, paper)"),
+        other => bail!("unknown profile '{other}' (tiny, default, research, paper)"),
     };
     Ok(TrainProfile::from_ron(text, &Path::new("data/train").join(format!("{profile}.ron")))?)
 }

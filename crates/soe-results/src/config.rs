@@ -94,6 +94,10 @@ impl PipelineConfig {
                 ..base
             },
             "default" => base,
+            // The 2-hour research run: the default experiments with closed-loop data
+            // aggregation on (its rows beside the plain planners'); the paper's extra
+            // experiments stay behind `--with`, they would double its evaluations.
+            "research" => Self { dagger: true, ..base },
             "paper" => Self {
                 n_sweep_all_pairs: true,
                 triples: true,

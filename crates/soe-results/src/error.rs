@@ -20,6 +20,6 @@ pub enum ResultsError {
         reason: String,
     },
     /// A profile name that is not built in.
-    #[error("unknown profile '{0}' (tiny, default, paper)")]
+    #[error("unknown profile '{0}' (tiny, default, research, paper)")]
     UnknownProfile(String),
 }

@@ -180,17 +180,19 @@ fn default_attempts() -> u32 {
 
 impl SynthConfig {
     /// A built-in profile: `tiny` (1 per family per split; CI), `default` (16 per family to
-    /// train on, 8 in val and test) or `paper` (100 per family in val and test).
+    /// train on, 8 in val and test), `research` (the default world with 8 per family in
+    /// train_val) or `paper` (100 per family in val and test).
     pub fn profile(name: &str) -> Result<Self, SynthError> {
         // The profiles are the files in `data/world/`, compiled in, so that a fresh clone and
         // an installed binary agree and the files stay the documentation of the profiles.
         let text = match name {
             "tiny" => include_str!("../profiles/world/tiny.ron"),
             "default" => include_str!("../profiles/world/default.ron"),
+            "research" => include_str!("../profiles/world/research.ron"),
             "paper" => include_str!("../profiles/world/paper.ron"),
             other => {
                 return Err(SynthError::Config(format!(
-                    "unknown profile `{other}` (expected tiny, default or paper)"
+                    "unknown profile `{other}` (expected tiny, default, research or paper)"
                 )));
             }
         };
@@ -248,7 +250,16 @@ mod tests {
         assert!(d.splits.val.per_family >= 8 && d.splits.test.per_family >= 8);
         let p = SynthConfig::profile("paper").unwrap();
         assert_eq!(p.splits.val.per_family, 100);
-        for cfg in [&tiny, &d, &p] {
+        // The research world is the default one with a larger selection split, so that its
+        // val and test scores compare with the default run's.
+        let r = SynthConfig::profile("research").unwrap();
+        assert_eq!(r.name, "research");
+        assert_eq!(
+            (r.splits.train.clone(), r.splits.val.clone(), r.splits.test.clone()),
+            (d.splits.train.clone(), d.splits.val.clone(), d.splits.test.clone())
+        );
+        assert_eq!(r.splits.train_val.per_family, 2 * d.splits.train_val.per_family);
+        for cfg in [&tiny, &d, &r, &p] {
             assert_eq!(cfg.seed, 0x50E_5E17, "{}", cfg.name);
             assert_eq!(cfg.test_shift, Shift::test_default(), "{}", cfg.name);
             assert_eq!(cfg.max_attempts, 40, "{}", cfg.name);
