@@ -90,6 +90,18 @@ class Head(nn.Module):
         return self.b(F.relu(self.norm(self.a(x))))
 
 
+class Mlp(nn.Module):
+    """Linear, ReLU, Linear (PlanTf's positional and speed-limit MLPs)."""
+
+    def __init__(self, d_in, hidden, d_out):
+        super().__init__()
+        self.a = nn.Linear(d_in, hidden)
+        self.b = nn.Linear(hidden, d_out)
+
+    def forward(self, x):
+        return self.b(F.relu(self.a(x)))
+
+
 class PlanTf(nn.Module):
     def __init__(self, dim, layers, heads, modes, steps, hist, agent_ch, agent_types, map_ch, **_):
         super().__init__()
@@ -107,9 +119,9 @@ class PlanTf(nn.Module):
         self.map_type = nn.Embedding(3, d)
         self.map_route = nn.Embedding(2, d)
         self.map_light = nn.Embedding(4, d)
-        self.speed_mlp = Head(1, d, d)
+        self.speed_mlp = Mlp(1, d, d)
         self.speed_unknown = nn.Embedding(1, d)
-        self.pos_mlp = Head(4, d, d)
+        self.pos_mlp = Mlp(4, d, d)
         layer = nn.TransformerEncoderLayer(d, heads, 4 * d, dropout=0.0, activation="gelu",
                                            batch_first=True, norm_first=True)
         self.encoder = nn.TransformerEncoder(layer, layers, enable_nested_tensor=False)

@@ -25,6 +25,11 @@ pub use vector::{VectorConfig, VectorFeatures, build_vector, build_vector_for};
 /// not reused for models that saw other inputs.
 pub const FEATURE_VERSION: u32 = 2;
 
+/// Version of the vector (PlanTf) features on top of [`FEATURE_VERSION`], raised when only
+/// they change (3: lanes cut into pieces of `piece_m`, and a perturbed or visited current
+/// state moves the ego history with it, so the steering estimate is not the offset).
+pub const VECTOR_FEATURE_VERSION: u32 = 3;
+
 /// Errors of feature building.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum FeatureError {

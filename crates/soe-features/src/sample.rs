@@ -234,10 +234,24 @@ pub fn perturb_vehicle(
     if collides {
         return false;
     }
-    if let Some(last) = scene.ego.last_mut() {
-        *last = e;
-    }
+    move_ego_to(scene, e);
     true
+}
+
+/// Makes `now` the scene's current ego state and moves the earlier ego states with it, by
+/// the rigid motion that takes the old current pose to the new one. The history then has the
+/// shape it had: a yaw rate estimated from the last two headings (PlanTF's steering input) is
+/// the log's, not the heading offset over 0.1 s (0.35 rad of perturbation read as 3.5 rad/s),
+/// which no state of a closed-loop drive, whose history is its own, ever shows.
+pub fn move_ego_to(scene: &mut SceneView<'_>, now: EgoState) {
+    let Some(old) = scene.ego.last().map(|e| e.pose) else { return };
+    let (from, to) = (EgoFrame::new(old), EgoFrame::new(now.pose));
+    for e in scene.ego.iter_mut() {
+        e.pose = to.to_global(from.pose(e.pose));
+    }
+    if let Some(last) = scene.ego.last_mut() {
+        *last = EgoState { timestamp_us: last.timestamp_us, ..now };
+    }
 }
 
 /// Cuts samples from one scenario's log: scenes (via `build`) and targets, every `stride`-th
@@ -303,6 +317,35 @@ mod tests {
                     && t[3 * j + 2].abs() < 1e-6
             );
         }
+    }
+
+    #[test]
+    fn a_perturbed_state_keeps_the_logs_steering_estimate() {
+        // On the straight road the log steers 0; a heading offset of the current state alone
+        // read as a yaw rate over 0.1 s would give atan(3.5 rad/s * 3.089 m / 8 m/s) = 0.93.
+        let s = builder::straight_road_scenario();
+        let map = MapIndex::new(&s.map);
+        let obs = LogObservations::new(&s);
+        let cfg = crate::VectorConfig::default();
+        let plain = crate::build_vector(&obs.scene(&s, &map, 40, 20), &cfg).unwrap();
+        let mut scene = obs.scene(&s, &map, 40, 20);
+        let before = scene.ego.clone();
+        let mut rng = SampleRng::new(3);
+        let moved = (0..20).any(|_| perturb(&mut scene, &[0.0, 0.0, 0.35, 0.0, 0.0], &mut rng));
+        assert!(moved);
+        let now = scene.ego[scene.ego.len() - 1].pose;
+        let dh = soe_scenario::angle_diff(now.heading, before[before.len() - 1].pose.heading);
+        assert!(dh.abs() > 1e-3, "{dh}");
+        let perturbed = crate::build_vector(&scene, &cfg).unwrap();
+        assert!(plain.ego_state[5].abs() < 1e-6);
+        assert!((perturbed.ego_state[5] - plain.ego_state[5]).abs() < 1e-5, "{perturbed:?}");
+        // The history moved rigidly: the same step between the last two poses, now turned.
+        let n = scene.ego.len();
+        let step = |e: &[EgoState]| e[n - 1].pose.point().distance(e[n - 2].pose.point());
+        assert!((step(&scene.ego) - step(&before)).abs() < 1e-9);
+        let prev = EgoFrame::new(now).pose(scene.ego[n - 2].pose);
+        let prev0 = EgoFrame::new(before[n - 1].pose).pose(before[n - 2].pose);
+        assert!((prev.x - prev0.x).abs() < 1e-9 && (prev.heading - prev0.heading).abs() < 1e-9);
     }
 
     #[test]

@@ -5,13 +5,18 @@
 //! Deviation from PlanTF (kept small and listed in docs): static objects (cones, barriers,
 //! generic objects) are kept as agent category 4 rather than dropped, because collisions with
 //! them end a scenario here as in nuPlan; the polyline count is capped (nearest first) so that
-//! batches have a fixed shape on the CPU.
+//! batches have a fixed shape on the CPU; and lanes are cut into pieces of at most
+//! `piece_m` before resampling, because a synthetic road is one lane of up to 950 m where
+//! nuPlan's lanes are tens of metres: 20 segments over a whole road are 45 m apart and leave
+//! two or three points of the ego's own lane inside the map square.
 
 use crate::FeatureError;
 use crate::frame::EgoFrame;
 use crate::scene::SceneView;
 use serde::{Deserialize, Serialize};
-use soe_scenario::geometry::{Point, distance_to_polygon, resample_polyline};
+use soe_scenario::geometry::{
+    Point, Polyline, distance_to_polygon, distance_to_segment, resample_polyline,
+};
 use soe_scenario::{AgentType, Layer, LightStatus, ObservedAgent, VehicleParameters};
 
 /// Sizes of the vector features.
@@ -28,6 +33,17 @@ pub struct VectorConfig {
     pub polyline_points: usize,
     /// Map query radius, m.
     pub map_radius: f64,
+    /// Longest lane or connector piece, m: each centreline is cut into equal pieces no longer
+    /// than this (anchored at its start, so they do not move with the ego), each a polyline.
+    /// 0 keeps whole centrelines (PlanTF on nuPlan's short lanes; the features before v3),
+    /// and is what a file or checkpoint without the field means, so that their keys and
+    /// meaning stay as they were.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub piece_m: f64,
+}
+
+fn is_zero(v: &f64) -> bool {
+    *v == 0.0
 }
 
 impl Default for VectorConfig {
@@ -38,6 +54,7 @@ impl Default for VectorConfig {
             max_polylines: 64,
             polyline_points: 20,
             map_radius: 60.0,
+            piece_m: 30.0,
         }
     }
 }
@@ -249,6 +266,29 @@ pub fn build_vector_for(
     Ok(f)
 }
 
+/// `line` cut into the fewest equal pieces no longer than `max_len` (one piece when it is
+/// shorter or degenerate).
+fn pieces(line: &[Point], max_len: f64) -> Vec<Vec<Point>> {
+    let poly = Polyline::new(line.to_vec());
+    let total = poly.length();
+    let n = (total / max_len).ceil();
+    if line.len() < 2 || !n.is_finite() || n <= 1.0 {
+        return vec![line.to_vec()];
+    }
+    let n = n as usize;
+    let len = total / n as f64;
+    (0..n).map(|i| poly.slice(i as f64 * len, (i + 1) as f64 * len)).collect()
+}
+
+/// Distance from `p` to the polyline `line`.
+fn distance_to_line(line: &[Point], p: Point) -> f64 {
+    match line {
+        [] => f64::INFINITY,
+        [a] => a.distance(p),
+        _ => line.windows(2).map(|w| distance_to_segment(p, w[0], w[1])).fold(f64::INFINITY, f64::min),
+    }
+}
+
 fn build_map(
     scene: &SceneView<'_>,
     cfg: &VectorConfig,
@@ -270,14 +310,17 @@ fn build_map(
             } else {
                 3
             };
-            polys.push((
-                d,
-                ty,
-                s.centerline.clone(),
-                scene.route.contains(&s.roadblock),
-                light,
-                s.speed_limit,
-            ));
+            let on_route = scene.route.contains(&s.roadblock);
+            if cfg.piece_m > 0.0 {
+                for piece in pieces(&s.centerline, cfg.piece_m) {
+                    let d = distance_to_line(&piece, ego_center);
+                    if d <= cfg.map_radius {
+                        polys.push((d, ty, piece, on_route, light, s.speed_limit));
+                    }
+                }
+            } else {
+                polys.push((d, ty, s.centerline.clone(), on_route, light, s.speed_limit));
+            }
         }
     }
     for i in map.within_radius(Layer::Crosswalk, ego_center, cfg.map_radius) {
@@ -362,9 +405,38 @@ mod tests {
         // Lead at +30 m (rear axle to its centre) in the ego frame.
         let lead_x = f.agent_pos[2 * 4];
         assert!((lead_x - 30.0).abs() < 1e-4, "lead at {lead_x}");
-        // Map: two lane polylines on the route, with the speed limit.
-        assert_eq!(f.map_valid.iter().filter(|v| **v).count(), 2);
-        assert!(f.map_on_route[..2].iter().all(|r| *r == 1));
-        assert!(f.map_has_speed[0] && (f.map_speed[0] - 15.0).abs() < 1e-6);
+        // Map: the two lanes, cut into pieces of at most 30 m, each on the route with the
+        // speed limit; whole centrelines (piece_m 0) give the two lanes as two polylines.
+        let p = cfg.polyline_points;
+        let rows: Vec<usize> = (0..cfg.max_polylines).filter(|&r| f.map_valid[r]).collect();
+        assert!(rows.len() >= 4, "{} pieces", rows.len());
+        for &r in &rows {
+            let seg = |k: usize| {
+                let b = (r * p + k) * MAP_CHANNELS;
+                f64::from(f.map_points[b + 2]).hypot(f64::from(f.map_points[b + 3]))
+            };
+            let len: f64 = (0..p).map(seg).sum();
+            assert!(len <= 30.0 + 1e-3 && (0..p).all(|k| seg(k) <= 1.5 + 1e-4), "row {r}: {len} m");
+            assert!(f.map_on_route[r] == 1 && f.map_has_speed[r]);
+            assert!((f.map_speed[r] - 15.0).abs() < 1e-6);
+        }
+        let whole = build_vector(&scene, &VectorConfig { piece_m: 0.0, ..cfg }).unwrap();
+        assert_eq!(whole.map_valid.iter().filter(|v| **v).count(), 2);
+    }
+
+    #[test]
+    fn pieces_cover_the_line_in_equal_parts() {
+        let line = [Point::new(0.0, 0.0), Point::new(50.0, 0.0), Point::new(50.0, 25.0)];
+        let ps = pieces(&line, 30.0);
+        assert_eq!(ps.len(), 3);
+        for (i, piece) in ps.iter().enumerate() {
+            let len = Polyline::new(piece.clone()).length();
+            assert!((len - 25.0).abs() < 1e-9, "piece {i}: {len}");
+        }
+        assert_eq!(ps[0][0], line[0]);
+        assert!(ps[1].contains(&line[1]));
+        assert!(ps[2].last().is_some_and(|q| q.distance(line[2]) < 1e-9));
+        assert_eq!(pieces(&line[..2], 60.0).len(), 1);
+        assert!((distance_to_line(&line, Point::new(60.0, 10.0)) - 10.0).abs() < 1e-12);
     }
 }

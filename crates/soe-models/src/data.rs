@@ -8,7 +8,7 @@ use burn::prelude::*;
 use burn::tensor::TensorData;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
-use soe_features::sample::{SampleRng, perturb_vehicle, recovery_target};
+use soe_features::sample::{SampleRng, move_ego_to, perturb_vehicle, recovery_target};
 use soe_features::scene::LogObservations;
 use soe_features::{RasterConfig, SampleConfig, VectorConfig, build_raster_for, build_vector_for};
 use soe_scenario::geometry::angle_diff;
@@ -248,11 +248,7 @@ pub fn make_batch(
             debug_assert_eq!(item.visited.is_some(), visited.is_some(), "item {it}");
             match visited {
                 // A visited state is already off the log: it is not perturbed again.
-                Some(v) => {
-                    if let Some(last) = scene.ego.last_mut() {
-                        *last = EgoState { timestamp_us: last.timestamp_us, ..v.ego };
-                    }
-                }
+                Some(v) => move_ego_to(&mut scene, v.ego),
                 None if augment && rng.unit() < sample.perturb_probability => {
                     perturb_vehicle(&mut scene, &recorded_ego, &sample.perturb_bounds, &mut rng);
                 }

@@ -76,6 +76,32 @@ impl Head {
     }
 }
 
+/// Version of PlanTf's layers, part of a training run's key: a checkpoint of another
+/// version is another network (2: the positional and speed-limit MLPs without LayerNorm).
+pub const PLANTF_VERSION: u32 = 2;
+
+/// Linear, ReLU, Linear: PlanTF's positional and speed-limit MLPs. No LayerNorm between
+/// them: normalising `W·(x, y, cos, sin) + b` over its features keeps a position's direction
+/// and loses most of its distance (an agent 10 m and 40 m ahead embed alike), and a position
+/// reaches the model through this MLP only (the histories are per-step differences).
+#[derive(Module, Debug)]
+pub struct Mlp {
+    pub(crate) a: Linear,
+    pub(crate) b: Linear,
+}
+
+impl Mlp {
+    fn new(d_in: usize, hidden: usize, d_out: usize, device: &Device) -> Self {
+        Self {
+            a: LinearConfig::new(d_in, hidden).init(device),
+            b: LinearConfig::new(hidden, d_out).init(device),
+        }
+    }
+    fn forward<const D: usize>(&self, x: Tensor<D>) -> Tensor<D> {
+        self.b.forward(relu(self.a.forward(x)))
+    }
+}
+
 /// A batch of vector features as tensors (see `soe_features::VectorFeatures` for the layout).
 #[derive(Debug, Clone)]
 pub struct PlanTfInput {
@@ -136,9 +162,9 @@ pub struct PlanTf {
     pub(crate) map_type: Embedding,
     pub(crate) map_route: Embedding,
     pub(crate) map_light: Embedding,
-    pub(crate) speed_mlp: Head,
+    pub(crate) speed_mlp: Mlp,
     pub(crate) speed_unknown: Embedding,
-    pub(crate) pos_mlp: Head,
+    pub(crate) pos_mlp: Mlp,
     pub(crate) encoder: TransformerEncoder,
     pub(crate) norm: LayerNorm,
     pub(crate) mode_proj: Linear,
@@ -168,9 +194,9 @@ impl PlanTfConfig {
             map_type: EmbeddingConfig::new(3, d).init(device),
             map_route: EmbeddingConfig::new(2, d).init(device),
             map_light: EmbeddingConfig::new(4, d).init(device),
-            speed_mlp: Head::new(1, d, d, device),
+            speed_mlp: Mlp::new(1, d, d, device),
             speed_unknown: EmbeddingConfig::new(1, d).init(device),
-            pos_mlp: Head::new(4, d, d, device),
+            pos_mlp: Mlp::new(4, d, d, device),
             encoder: TransformerEncoderConfig::new(d, 4 * d, self.heads, self.layers)
                 .with_dropout(0.0)
                 .with_norm_first(true)

@@ -115,22 +115,28 @@ impl Norm {
     }
 }
 
-/// `Head`: Linear, LayerNorm, ReLU, Linear.
+/// `Head` (Linear, LayerNorm, ReLU, Linear) or `plantf::Mlp` (no LayerNorm).
 #[derive(Debug, Clone)]
 struct Mlp {
     a: Dense,
-    norm: Norm,
+    norm: Option<Norm>,
     b: Dense,
 }
 
 impl Mlp {
     fn of(h: &Head) -> Option<Self> {
-        Some(Self { a: Dense::of(&h.a)?, norm: Norm::of(&h.norm)?, b: Dense::of(&h.b)? })
+        Some(Self { a: Dense::of(&h.a)?, norm: Some(Norm::of(&h.norm)?), b: Dense::of(&h.b)? })
+    }
+
+    fn of_plain(m: &crate::plantf::Mlp) -> Option<Self> {
+        Some(Self { a: Dense::of(&m.a)?, norm: None, b: Dense::of(&m.b)? })
     }
 
     fn apply(&self, x: &[f32], rows: usize) -> Vec<f32> {
         let mut h = self.a.apply(x, rows);
-        self.norm.apply(&mut h);
+        if let Some(norm) = &self.norm {
+            norm.apply(&mut h);
+        }
         h.iter_mut().for_each(|v| *v = v.max(0.0));
         self.b.apply(&h, rows)
     }
@@ -362,9 +368,9 @@ impl PlanTf {
             map_type: Table::of(&self.map_type)?,
             map_route: Table::of(&self.map_route)?,
             map_light: Table::of(&self.map_light)?,
-            speed_mlp: Mlp::of(&self.speed_mlp)?,
+            speed_mlp: Mlp::of_plain(&self.speed_mlp)?,
             speed_unknown: Table::of(&self.speed_unknown)?,
-            pos_mlp: Mlp::of(&self.pos_mlp)?,
+            pos_mlp: Mlp::of_plain(&self.pos_mlp)?,
             layers,
             norm: Norm::of(&self.norm)?,
             mode_proj: Dense::of(&self.mode_proj)?,

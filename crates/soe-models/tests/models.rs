@@ -71,6 +71,7 @@ fn plantf_shapes_and_overfit() {
         max_polylines: 8,
         polyline_points: 20,
         map_radius: 60.0,
+        piece_m: 30.0,
     };
     let feats: Vec<_> = [30usize, 40]
         .iter()
