@@ -285,7 +285,10 @@ fn distance_to_line(line: &[Point], p: Point) -> f64 {
     match line {
         [] => f64::INFINITY,
         [a] => a.distance(p),
-        _ => line.windows(2).map(|w| distance_to_segment(p, w[0], w[1])).fold(f64::INFINITY, f64::min),
+        _ => line
+            .windows(2)
+            .map(|w| distance_to_segment(p, w[0], w[1]))
+            .fold(f64::INFINITY, f64::min),
     }
 }
 
