@@ -54,7 +54,7 @@ fn overfit_config(planner: PlannerKind) -> TrainConfig {
     };
     c.optim.lr = 3e-3;
     if planner == PlannerKind::Plantf {
-        c.epochs = 150;
+        c.epochs = 220;
     }
     c.optim.warmup_steps = 10;
     c
