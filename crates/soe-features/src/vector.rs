@@ -15,7 +15,7 @@ use crate::frame::EgoFrame;
 use crate::scene::SceneView;
 use serde::{Deserialize, Serialize};
 use soe_scenario::geometry::{
-    Point, Polyline, distance_to_polygon, distance_to_segment, resample_polyline,
+    Point, Polyline, distance_to_polygon, distance_to_polyline, resample_polyline,
 };
 use soe_scenario::{AgentType, Layer, LightStatus, ObservedAgent, VehicleParameters};
 
@@ -280,18 +280,6 @@ fn pieces(line: &[Point], max_len: f64) -> Vec<Vec<Point>> {
     (0..n).map(|i| poly.slice(i as f64 * len, (i + 1) as f64 * len)).collect()
 }
 
-/// Distance from `p` to the polyline `line`.
-fn distance_to_line(line: &[Point], p: Point) -> f64 {
-    match line {
-        [] => f64::INFINITY,
-        [a] => a.distance(p),
-        _ => line
-            .windows(2)
-            .map(|w| distance_to_segment(p, w[0], w[1]))
-            .fold(f64::INFINITY, f64::min),
-    }
-}
-
 fn build_map(
     scene: &SceneView<'_>,
     cfg: &VectorConfig,
@@ -307,7 +295,6 @@ fn build_map(
     for (layer, ty) in [(Layer::Lane, 0), (Layer::LaneConnector, 1)] {
         for i in map.within_radius(layer, ego_center, cfg.map_radius) {
             let s = &map.segments[i];
-            let d = distance_to_polygon(&s.polygon, ego_center);
             let light = if s.is_connector {
                 light_code(scene.lights.iter().find(|(id, _)| *id == s.id).map(|(_, st)| *st))
             } else {
@@ -316,12 +303,13 @@ fn build_map(
             let on_route = scene.route.contains(&s.roadblock);
             if cfg.piece_m > 0.0 {
                 for piece in pieces(&s.centerline, cfg.piece_m) {
-                    let d = distance_to_line(&piece, ego_center);
+                    let d = distance_to_polyline(&piece, ego_center);
                     if d <= cfg.map_radius {
                         polys.push((d, ty, piece, on_route, light, s.speed_limit));
                     }
                 }
             } else {
+                let d = distance_to_polygon(&s.polygon, ego_center);
                 polys.push((d, ty, s.centerline.clone(), on_route, light, s.speed_limit));
             }
         }
@@ -440,6 +428,6 @@ mod tests {
         assert!(ps[1].contains(&line[1]));
         assert!(ps[2].last().is_some_and(|q| q.distance(line[2]) < 1e-9));
         assert_eq!(pieces(&line[..2], 60.0).len(), 1);
-        assert!((distance_to_line(&line, Point::new(60.0, 10.0)) - 10.0).abs() < 1e-12);
+        assert!((distance_to_polyline(&line, Point::new(60.0, 10.0)) - 10.0).abs() < 1e-12);
     }
 }

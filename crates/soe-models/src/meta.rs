@@ -26,6 +26,20 @@ impl PlannerKind {
             Self::Plantf => "plantf",
         }
     }
+
+    /// What a model of this planner depends on beyond its configuration and the shared
+    /// `soe_features::FEATURE_VERSION`, as text for a training run's key: its own feature
+    /// builder's and layers' versions, so that a change to one planner leaves the other's runs.
+    pub fn version_key(&self) -> String {
+        match self {
+            Self::Raster => String::new(),
+            Self::Plantf => format!(
+                "\nvector features v{}\nplantf v{}",
+                soe_features::VECTOR_FEATURE_VERSION,
+                crate::plantf::PLANTF_VERSION
+            ),
+        }
+    }
 }
 
 /// Everything a training run depends on (stored in every checkpoint's metadata).

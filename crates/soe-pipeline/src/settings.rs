@@ -66,17 +66,13 @@ pub fn train_profile(profile: &str, file: Option<&Path>) -> Result<TrainProfile>
 pub fn run_dir(root: &Path, cfg: &TrainConfig) -> Result<PathBuf> {
     let mut keyed = cfg.clone();
     keyed.seed = 0;
-    // The feature version too: a model trained on other features is another model. PlanTf's
-    // own versions are added for it only, so that a vector change leaves RasterCnn's runs.
-    let mut text =
-        format!("{}\nfeatures v{}", serde_json::to_string(&keyed)?, soe_features::FEATURE_VERSION);
-    if cfg.planner == soe_models::PlannerKind::Plantf {
-        text.push_str(&format!(
-            "\nvector features v{}\nplantf v{}",
-            soe_features::VECTOR_FEATURE_VERSION,
-            soe_models::plantf::PLANTF_VERSION
-        ));
-    }
+    // The feature versions too: a model trained on other features is another model.
+    let text = format!(
+        "{}\nfeatures v{}{}",
+        serde_json::to_string(&keyed)?,
+        soe_features::FEATURE_VERSION,
+        cfg.planner.version_key()
+    );
     let key = crate::cache::key_of(text.as_bytes());
     Ok(root
         .join("train")

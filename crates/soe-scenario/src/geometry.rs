@@ -360,6 +360,17 @@ pub fn distance_to_ring(poly: &[Point], p: Point) -> f64 {
     best
 }
 
+/// Distance from `p` to an open polyline's segments (to its point when it has one; infinite
+/// when empty).
+pub fn distance_to_polyline(pts: &[Point], p: Point) -> f64 {
+    match pts {
+        [a] => a.distance(p),
+        _ => {
+            pts.windows(2).map(|w| distance_to_segment(p, w[0], w[1])).fold(f64::INFINITY, f64::min)
+        }
+    }
+}
+
 /// Twice the signed area of a ring (positive when counter-clockwise).
 pub fn signed_area2(poly: &[Point]) -> f64 {
     let n = poly.len();

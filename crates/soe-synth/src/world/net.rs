@@ -69,12 +69,6 @@ fn sample(pts: &[Point], cum: &[f64], step: f64) -> Vec<(f64, Point)> {
         .collect()
 }
 
-fn dist_to_polyline(p: Point, pts: &[Point]) -> f64 {
-    pts.windows(2)
-        .map(|w| soe_scenario::geometry::distance_to_segment(p, w[0], w[1]))
-        .fold(f64::INFINITY, f64::min)
-}
-
 impl Net {
     /// Indexes the map and precomputes conflicts and crossings.
     pub fn new(smap: SynthMap, plan: SignalPlan) -> Self {
@@ -113,7 +107,10 @@ impl Net {
                 let region = |xs: &[(f64, Point)], other: &[Point]| {
                     let hits: Vec<f64> = xs
                         .iter()
-                        .filter(|(_, p)| dist_to_polyline(*p, other) < CONFLICT_DISTANCE)
+                        .filter(|(_, p)| {
+                            soe_scenario::geometry::distance_to_polyline(other, *p)
+                                < CONFLICT_DISTANCE
+                        })
                         .map(|(s, _)| *s)
                         .collect();
                     Some((*hits.first()?, *hits.last()?))
