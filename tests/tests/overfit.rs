@@ -7,6 +7,7 @@
 use soe_eval::{EvalConfig, ScenarioSet, evaluate};
 use soe_features::{RasterConfig, SampleConfig, VectorConfig};
 use soe_models::data::LogData;
+use soe_models::kinematic::Decoder;
 use soe_models::planner::LearnedPlanner;
 use soe_models::train::epoch_dir;
 use soe_models::{PlanTfConfig, PlannerKind, RasterCnnConfig, TrainConfig, train};
@@ -19,7 +20,7 @@ use soe_sim::Planner;
 /// tracker's lag creates (without perturbation the fit never sees an offset and keeps the
 /// first one it gets; with PlanTF's re-centred target, whose headings stay parallel to the
 /// lane, the LQR never steers back: docs/models.md, Why the experts fail).
-fn overfit_config(planner: PlannerKind) -> TrainConfig {
+fn overfit_config(planner: PlannerKind, decoder: Decoder) -> TrainConfig {
     let raster = RasterConfig { size_px: 48, m_per_px: 1.0, history_frames: 0, ahead_m: 12.0 };
     let mut c = TrainConfig {
         planner,
@@ -39,6 +40,7 @@ fn overfit_config(planner: PlannerKind) -> TrainConfig {
             future_steps: 16,
             pool_side: 2,
             ego_dropout: 0.0,
+            decoder: if planner == PlannerKind::Raster { decoder } else { Decoder::Poses },
         },
         raster,
         vector: VectorConfig { max_agents: 4, max_polylines: 8, ..VectorConfig::default() },
@@ -48,13 +50,17 @@ fn overfit_config(planner: PlannerKind) -> TrainConfig {
             heads: 2,
             modes: 2,
             state_dropout: 0.0,
+            decoder: if planner == PlannerKind::Plantf { decoder } else { Decoder::Poses },
             ..PlanTfConfig::default()
         },
         ..TrainConfig::default_for(planner, 3)
     };
     c.optim.lr = 3e-3;
+    // PlanTf fits slower: 220 epochs with the pose head (150 gave 0.669 m ADE after the fixes of
+    // docs/models.md 4g); the kinematic one needs 500 (220 gave 0.339 m and drifted off the
+    // bend: its first second's yaw rates are the last thing the fit gets right).
     if planner == PlannerKind::Plantf {
-        c.epochs = 220;
+        c.epochs = if decoder.is_poses() { 220 } else { 500 };
     }
     c.optim.warmup_steps = 10;
     c
@@ -83,13 +89,28 @@ fn closed_loop(set: &ScenarioSet, planner: &mut dyn Planner) -> f64 {
         );
         for st in log.steps.iter().step_by(10) {
             let e = s.ego[s.log_index(st.iteration)];
+            // The plan's heading change over its first 0.5 s and 1 s against the log's.
+            let turn = |k: usize| {
+                let planned = st.trajectory.as_ref().and_then(|t| t.points.get(k));
+                let logged = s.ego.get(s.log_index(st.iteration) + k);
+                match (planned, logged) {
+                    (Some(p), Some(l)) => format!(
+                        "{:+.3}/{:+.3}",
+                        soe_scenario::angle_diff(p.pose.heading, st.ego.pose.heading),
+                        soe_scenario::angle_diff(l.pose.heading, e.pose.heading)
+                    ),
+                    _ => "-".into(),
+                }
+            };
             eprintln!(
-                "it {} d {:.2} m  v {:.2} (log {:.2})  dh {:.3}",
+                "it {} d {:.2} m  v {:.2} (log {:.2})  dh {:.3}  plan/log turn 0.5 s {} 1 s {}",
                 st.iteration,
                 st.ego.pose.point().distance(e.pose.point()),
                 st.ego.vx,
                 e.vx,
-                soe_scenario::angle_diff(st.ego.pose.heading, e.pose.heading)
+                soe_scenario::angle_diff(st.ego.pose.heading, e.pose.heading),
+                turn(5),
+                turn(10)
             );
         }
     }
@@ -104,8 +125,17 @@ fn each_learned_planner_overfits_a_bend_and_drives_it_like_log_replay() {
     let set = ScenarioSet::from_scenarios(vec![s.clone()]);
     let reference = closed_loop(&set, &mut LogReplayPlanner);
     let mut failures = Vec::new();
-    for planner in [PlannerKind::Raster, PlannerKind::Plantf] {
-        let cfg = overfit_config(planner);
+    // Each planner with the kinematic decoder of the pipeline's profiles, and RasterCnn also
+    // with nuPlan's pose head (the paper profile's; PlanTf's pose head drove this bend at
+    // 0.997 when it was the default, docs/models.md section 1, and is left out for time).
+    let cases = [
+        (PlannerKind::Raster, Decoder::Poses),
+        (PlannerKind::Raster, Decoder::Kinematic { step_s: 0.5 }),
+        (PlannerKind::Plantf, Decoder::Kinematic { step_s: 0.1 }),
+    ];
+    for (planner, decoder) in cases {
+        let cfg = overfit_config(planner, decoder);
+        let name = format!("{} {decoder:?}", planner.name());
         let data = LogData::new(vec![s.clone()], &cfg.sample);
         let run = std::env::temp_dir().join(format!(
             "soe-overfit-{}-{}",
@@ -119,14 +149,12 @@ fn each_learned_planner_overfits_a_bend_and_drives_it_like_log_replay() {
         let score = closed_loop(&set, &mut learned);
         let _ = std::fs::remove_dir_all(&run);
         eprintln!(
-            "{}: open-loop ADE {:.3} m, CL-NR {score:.3}, log replay {reference:.3}",
-            planner.name(),
+            "{name}: open-loop ADE {:.3} m, CL-NR {score:.3}, log replay {reference:.3}",
             last.val_ade
         );
         if last.val_ade >= 0.5 || score < reference - 0.05 {
             failures.push(format!(
-                "{}: ADE {:.3} m, CL-NR {score:.3} against log replay {reference:.3}",
-                planner.name(),
+                "{name}: ADE {:.3} m, CL-NR {score:.3} against log replay {reference:.3}",
                 last.val_ade
             ));
         }

@@ -91,6 +91,24 @@ pub fn check_model_config(cfg: &TrainConfig, path: &Path) -> Result<(), ModelErr
             format!("{} is not in 0..=1", r.ego_dropout),
         ));
     }
+    if let crate::kinematic::Decoder::Kinematic { step_s } = r.decoder {
+        let want = cfg.raster_stride() as f64 * soe_scenario::LOG_INTERVAL_US as f64 * 1e-6;
+        if (step_s - want).abs() > 1e-9 {
+            return Err(bad(
+                "config.raster_cnn.decoder.step_s",
+                format!(
+                    "{step_s} s, but the outputs are {want} s apart (the sample's future over future_steps)"
+                ),
+            ));
+        }
+        if r.ego_dropout > 0.0 {
+            return Err(bad(
+                "config.raster_cnn.decoder",
+                "the kinematic decoder integrates from the ego's speed, which ego_dropout hides"
+                    .into(),
+            ));
+        }
+    }
     let p = &cfg.plantf;
     dim("config.plantf.dim", p.dim, MAX_MODEL_DIM)?;
     dim("config.plantf.layers", p.layers, MAX_MODEL_COUNT)?;
@@ -104,6 +122,15 @@ pub fn check_model_config(cfg: &TrainConfig, path: &Path) -> Result<(), ModelErr
             "config.plantf.heads",
             format!("{} heads do not divide dim {}", p.heads, p.dim),
         ));
+    }
+    if let crate::kinematic::Decoder::Kinematic { step_s } = p.decoder {
+        let want = soe_scenario::LOG_INTERVAL_US as f64 * 1e-6;
+        if (step_s - want).abs() > 1e-9 {
+            return Err(bad(
+                "config.plantf.decoder.step_s",
+                format!("{step_s} s, but PlanTf's outputs are the log's {want} s steps"),
+            ));
+        }
     }
     if !(0.0..=1.0).contains(&p.state_dropout) {
         return Err(bad(

@@ -9,6 +9,7 @@
 pub mod batch;
 pub mod checkpoint;
 pub mod data;
+pub mod kinematic;
 pub mod loss;
 pub mod meta;
 pub mod openloop;

@@ -8,6 +8,7 @@
 //! agent-prediction head. Simplified ("-like"): the neighbourhood-attention history encoder is
 //! an MLP over the flattened differences, and LayerNorm replaces the map encoder's BatchNorm.
 
+use crate::kinematic::{self, Decoder};
 use burn::nn::attention::{MhaInput, MultiHeadAttention, MultiHeadAttentionConfig};
 use burn::nn::transformer::{
     TransformerEncoder, TransformerEncoderConfig, TransformerEncoderInput,
@@ -38,6 +39,11 @@ pub struct PlanTfConfig {
     pub polyline_points: usize,
     /// Probability of hiding each of speed, acceleration, steering in training (PlanTF: 0.75).
     pub state_dropout: f64,
+    /// How the mode head's outputs become poses (`poses`, PlanTF's, unless set). The
+    /// kinematic decoder integrates from the ego's speed even where state dropout hides it
+    /// from the encoder: the network still has to plan from the scene.
+    #[serde(default, skip_serializing_if = "Decoder::is_poses")]
+    pub decoder: Decoder,
 }
 
 impl Default for PlanTfConfig {
@@ -51,6 +57,7 @@ impl Default for PlanTfConfig {
             history_steps: 20,
             polyline_points: 20,
             state_dropout: 0.75,
+            decoder: Decoder::Poses,
         }
     }
 }
@@ -174,6 +181,8 @@ pub struct PlanTf {
     pub(crate) dim: usize,
     pub(crate) modes: usize,
     pub(crate) steps: usize,
+    /// Seconds per step of the kinematic decoder; 0 for the pose decoder.
+    pub(crate) step_s: f64,
 }
 
 impl PlanTfConfig {
@@ -203,12 +212,16 @@ impl PlanTfConfig {
                 .init(device),
             norm: LayerNormConfig::new(d).init(device),
             mode_proj: LinearConfig::new(d, self.modes * d).init(device),
-            loc_head: Head::new(d, 2 * d, self.future_steps * 4, device),
+            loc_head: Head::new(d, 2 * d, self.decoder.outputs(self.future_steps, 4), device),
             pi_head: Head::new(d, 2 * d, 1, device),
             pred_head: Head::new(d, 2 * d, self.future_steps * 2, device),
             dim: d,
             modes: self.modes,
             steps: self.future_steps,
+            step_s: match self.decoder {
+                Decoder::Poses => 0.0,
+                Decoder::Kinematic { step_s } => step_s,
+            },
         }
     }
 }
@@ -232,11 +245,27 @@ impl PlanTf {
         self.point_mlp2.b.forward(h).reshape([b, m, p, d])
     }
 
+    /// The mode head's output `[B, modes, steps * (4 or 2)]` as `[B, modes, steps, 4]` (x, y,
+    /// cos, sin): as it is, or integrated from `speed [B, 1]` by the kinematic decoder.
+    fn trajectories(&self, out: Tensor<3>, speed: Tensor<2>, b: usize) -> Tensor<4> {
+        let (k, steps) = (self.modes, self.steps);
+        if self.step_s <= 0.0 {
+            return out.reshape([b, k, steps, 4]);
+        }
+        let speed = speed.repeat_dim(1, k).reshape([b * k, 1]);
+        let controls = out.reshape([b * k, steps, 2]);
+        let poses = kinematic::integrate(controls, speed, self.step_s);
+        let heading = poses.clone().narrow(2, 2, 1);
+        Tensor::cat(vec![poses.narrow(2, 0, 2), heading.clone().cos(), heading.sin()], 2)
+            .reshape([b, k, steps, 4])
+    }
+
     /// One forward pass.
     pub fn forward(&self, x: PlanTfInput) -> PlanTfOutput {
         let device = x.agent_history.device();
         let d = self.dim;
         let [b, a, t, c] = x.agent_history.dims();
+        let speed_now = x.ego_state.clone().narrow(1, 3, 1);
         // Agents: history MLP + type embedding.
         let hist = self.history.forward(x.agent_history.reshape([b, a, t * c]));
         let mut agents = hist + self.type_emb.forward(x.agent_type);
@@ -284,8 +313,7 @@ impl PlanTf {
         // Decoder on the ego token.
         let ego_tok = enc.clone().narrow(1, 0, 1).reshape([b, d]);
         let modes = self.mode_proj.forward(ego_tok).reshape([b, self.modes, d]);
-        let trajectories =
-            self.loc_head.forward(modes.clone()).reshape([b, self.modes, self.steps, 4]);
+        let trajectories = self.trajectories(self.loc_head.forward(modes.clone()), speed_now, b);
         let logits = self.pi_head.forward(modes).reshape([b, self.modes]);
         let predictions =
             self.pred_head.forward(enc.narrow(1, 1, a - 1)).reshape([b, a - 1, self.steps, 2]);

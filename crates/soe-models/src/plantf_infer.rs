@@ -318,6 +318,8 @@ pub struct PlanTfInference {
     dim: usize,
     modes: usize,
     steps: usize,
+    /// Seconds per step of the kinematic decoder; 0 for the pose decoder.
+    step_s: f64,
 }
 
 impl PlanTf {
@@ -379,6 +381,7 @@ impl PlanTf {
             dim: d,
             modes: self.modes,
             steps: self.steps,
+            step_s: self.step_s,
         })
     }
 }
@@ -567,6 +570,13 @@ impl PlanTfInference {
             )
             .0;
         let traj = self.loc_head.apply(&modes[best * d..(best + 1) * d], 1);
+        if self.step_s > 0.0 {
+            let poses = crate::kinematic::integrate_row(&traj, f.ego_state[3], self.step_s);
+            for (o, [x, y, h]) in out.chunks_exact_mut(4).zip(poses) {
+                o.copy_from_slice(&[x, y, h.cos(), h.sin()]);
+            }
+            return Ok(());
+        }
         out.copy_from_slice(&traj[..out.len()]);
         Ok(())
     }

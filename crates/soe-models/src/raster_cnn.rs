@@ -3,6 +3,7 @@
 //! acceleration join the head because a single raster frame carries no motion of the ego;
 //! GroupNorm replaces BatchNorm).
 
+use crate::kinematic::{self, Decoder};
 use crate::raster_conv;
 use crate::raster_infer::{Block, ConvLayer, Trunk};
 use burn::nn::conv::{Conv2d, Conv2dConfig};
@@ -35,6 +36,9 @@ pub struct RasterCnnConfig {
     /// learns to keep it (standing still behind a queue that moves off).
     #[serde(default)]
     pub ego_dropout: f64,
+    /// How the head's outputs become poses (`poses`, nuPlan's, unless set).
+    #[serde(default, skip_serializing_if = "Decoder::is_poses")]
+    pub decoder: Decoder,
 }
 
 fn one() -> usize {
@@ -50,6 +54,7 @@ impl Default for RasterCnnConfig {
             future_steps: 16,
             pool_side: 1,
             ego_dropout: 0.0,
+            decoder: Decoder::Poses,
         }
     }
 }
@@ -155,6 +160,8 @@ pub struct RasterCnn {
     fc1: Linear,
     fc2: Linear,
     future_steps: usize,
+    /// Seconds per output step of the kinematic decoder; 0 for the pose decoder.
+    step_s: f64,
 }
 
 /// Ego scalars fed to the head: speed, acceleration.
@@ -179,8 +186,13 @@ impl RasterCnnConfig {
                 self.head_hidden,
             )
             .init(device),
-            fc2: LinearConfig::new(self.head_hidden, self.future_steps * 3).init(device),
+            fc2: LinearConfig::new(self.head_hidden, self.decoder.outputs(self.future_steps, 3))
+                .init(device),
             future_steps: self.future_steps,
+            step_s: match self.decoder {
+                Decoder::Poses => 0.0,
+                Decoder::Kinematic { step_s } => step_s,
+            },
         }
     }
 }
@@ -257,7 +269,13 @@ impl RasterCnn {
     /// Pooled features `[B, C * side^2]` and ego `[B, 2]` -> poses.
     fn head(&self, x: Tensor<2>, ego: Tensor<2>) -> Tensor<3> {
         let [batch, _] = x.dims();
+        let speed = ego.clone().narrow(1, 0, 1);
         let h = relu(self.fc1.forward(Tensor::cat(vec![x, ego], 1)));
-        self.fc2.forward(h).reshape([batch, self.future_steps, 3])
+        let out = self.fc2.forward(h);
+        if self.step_s > 0.0 {
+            let controls = out.reshape([batch, self.future_steps, 2]);
+            return kinematic::integrate(controls, speed, self.step_s);
+        }
+        out.reshape([batch, self.future_steps, 3])
     }
 }

@@ -33,6 +33,7 @@ fn raster_cnn_shapes_and_overfit() {
         future_steps: 16,
         pool_side: 1,
         ego_dropout: 0.0,
+        decoder: Default::default(),
     };
     let mut model = cfg.init(&device);
     let target = Tensor::<3>::from_data(
@@ -123,6 +124,7 @@ fn global_norm_clipping_bounds_the_norm() {
         future_steps: 2,
         pool_side: 1,
         ego_dropout: 0.0,
+        decoder: Default::default(),
     }
     .init(&device);
     let x = Tensor::<4>::ones([1, 2, 16, 16], &device) * 10.0;

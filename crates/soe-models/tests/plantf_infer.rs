@@ -9,6 +9,7 @@ use burn::prelude::*;
 use soe_features::scene::LogObservations;
 use soe_features::{VectorConfig, VectorFeatures, build_vector};
 use soe_models::batch::vector_batch;
+use soe_models::kinematic::Decoder;
 use soe_models::planner::most_likely;
 use soe_models::{PlanTf, PlanTfConfig};
 use soe_scenario::{MapIndex, builder};
@@ -67,10 +68,21 @@ fn vector_cfg(p: &PlanTfConfig, max_agents: usize, max_polylines: usize) -> Vect
 fn inference_matches_forward_on_real_scenes() {
     let dev = soe_models::cpu_device();
     dev.seed(31);
-    // The default profile's sizes, then the library default (wider, more modes, more rows).
+    // The default profile's sizes, then the library default (wider, more modes, more rows),
+    // then the kinematic decoder.
     let cases = [
         (PlanTfConfig { dim: 48, modes: 4, ..Default::default() }, 12, 24),
         (PlanTfConfig::default(), 32, 64),
+        (
+            PlanTfConfig {
+                dim: 48,
+                modes: 4,
+                decoder: Decoder::Kinematic { step_s: 0.1 },
+                ..Default::default()
+            },
+            12,
+            24,
+        ),
     ];
     for (cfg, agents, polylines) in cases {
         let feats = scenes(&vector_cfg(&cfg, agents, polylines));

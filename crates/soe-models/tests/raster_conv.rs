@@ -75,6 +75,7 @@ fn raster_cnn_matches_the_module_forward_and_gradients() {
         future_steps: 4,
         pool_side: 1,
         ego_dropout: 0.0,
+        decoder: Default::default(),
     };
     let model = cfg.init(&dev);
     let x =

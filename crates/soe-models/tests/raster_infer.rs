@@ -10,6 +10,7 @@ use soe_features::scene::LogObservations;
 use soe_features::{RasterConfig, build_raster};
 use soe_models::RasterCnnConfig;
 use soe_models::batch::raster_batch;
+use soe_models::kinematic::Decoder;
 use soe_scenario::{MapIndex, builder};
 
 /// Max |a - b| relative to max |b|.
@@ -59,6 +60,16 @@ fn infer_matches_forward_on_random_inputs() {
             1,
         ),
         (RasterCnnConfig { pool_side: 4, ..Default::default() }, 64, 1),
+        // The kinematic decoder after the same head.
+        (
+            RasterCnnConfig {
+                pool_side: 2,
+                decoder: Decoder::Kinematic { step_s: 0.5 },
+                ..Default::default()
+            },
+            64,
+            2,
+        ),
     ];
     for (cfg, s, b) in cases {
         let model = cfg.init(&dev);

@@ -26,6 +26,7 @@ fn tiny(planner: PlannerKind, seed: u64) -> TrainConfig {
             future_steps: 16,
             pool_side: 1,
             ego_dropout: 0.0,
+            decoder: Default::default(),
         },
         raster,
         vector: VectorConfig { max_agents: 4, max_polylines: 6, ..VectorConfig::default() },

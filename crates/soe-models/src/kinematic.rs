@@ -1,0 +1,152 @@
+//! Kinematic decoding of a planner head: per-step acceleration and yaw rate, integrated from
+//! the ego's current speed into poses. A head that regresses poses must learn to emit
+//! coordinates of 100 m and more and headings that agree with them; one that emits controls
+//! starts at constant velocity (zero outputs) and holds a curve with one steady yaw rate, so
+//! a few hundred optimiser steps go further (docs/models.md, 4h). Positions and headings come
+//! out consistent, which matters because the tracker steers by the plan's headings.
+
+use burn::prelude::*;
+use serde::{Deserialize, Serialize};
+
+/// m/s^2 per unit of the head's acceleration output.
+pub const ACCEL_SCALE: f64 = 1.0;
+/// rad/s per unit of the head's yaw-rate output (0.2 rad/s: a 60 m curve at 12 m/s).
+pub const YAW_RATE_SCALE: f64 = 0.2;
+
+/// How a head's outputs become poses.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case", deny_unknown_fields)]
+pub enum Decoder {
+    /// (x, y, heading) per output step, regressed directly (nuPlan's raster model, PlanTF).
+    #[default]
+    Poses,
+    /// (acceleration, yaw rate) per output step of `step_s` seconds, integrated from the
+    /// ego's current speed (its speed input), heading 0, at the origin of the ego frame.
+    Kinematic {
+        /// Seconds per output step (the sample's log stride times 0.1 s).
+        step_s: f64,
+    },
+}
+
+impl Decoder {
+    /// Head outputs for `steps` poses of `pose_width` values (3 or 4) each.
+    pub fn outputs(self, steps: usize, pose_width: usize) -> usize {
+        match self {
+            Self::Poses => steps * pose_width,
+            Self::Kinematic { .. } => steps * 2,
+        }
+    }
+
+    /// Whether this is the default (so that configurations without it serialise unchanged).
+    pub fn is_poses(&self) -> bool {
+        matches!(self, Self::Poses)
+    }
+}
+
+/// Integrates `controls [B, K, 2]` (acceleration, yaw rate, in head units) from the speeds
+/// `v0 [B, 1]` (m/s) into poses `[B, K, 3]` (x, y, heading) at the end of each step: speed and
+/// heading change linearly within a step and the step's displacement uses their midpoints.
+/// Speed is clamped at zero (a plan never reverses).
+pub fn integrate(controls: Tensor<3>, v0: Tensor<2>, step_s: f64) -> Tensor<3> {
+    let [b, k, _] = controls.dims();
+    let device = controls.device();
+    let accel = controls.clone().narrow(2, 0, 1).reshape([b, k]) * (ACCEL_SCALE * step_s);
+    let turn = controls.narrow(2, 1, 1).reshape([b, k]) * (YAW_RATE_SCALE * step_s);
+    let speed = (accel.cumsum(1) + v0.clone()).clamp_min(0.0);
+    let heading = turn.cumsum(1);
+    let speed_before = Tensor::cat(vec![v0, speed.clone().narrow(1, 0, k - 1)], 1);
+    let heading_before =
+        Tensor::cat(vec![Tensor::zeros([b, 1], &device), heading.clone().narrow(1, 0, k - 1)], 1);
+    let ds = (speed_before + speed) * (0.5 * step_s);
+    let mid = (heading_before + heading.clone()) * 0.5;
+    let x = (ds.clone() * mid.clone().cos()).cumsum(1);
+    let y = (ds * mid.sin()).cumsum(1);
+    Tensor::stack(vec![x, y, heading], 2)
+}
+
+/// [`integrate`] of one row of `controls` (`[K * 2]`) on plain floats, for inference on
+/// plain buffers: the same steps in the same order, so the same poses up to rounding.
+pub fn integrate_row(controls: &[f32], v0: f32, step_s: f64) -> Vec<[f32; 3]> {
+    let (da, dh) = ((ACCEL_SCALE * step_s) as f32, (YAW_RATE_SCALE * step_s) as f32);
+    let (half_dt, mut cum_a) = ((0.5 * step_s) as f32, 0.0f32);
+    let (mut speed_before, mut heading_before) = (v0, 0.0f32);
+    let (mut x, mut y) = (0.0f32, 0.0f32);
+    controls
+        .chunks_exact(2)
+        .map(|c| {
+            cum_a += c[0] * da;
+            let speed = (cum_a + v0).max(0.0);
+            let heading = heading_before + c[1] * dh;
+            let ds = (speed_before + speed) * half_dt;
+            let mid = (heading_before + heading) * 0.5;
+            x += ds * mid.cos();
+            y += ds * mid.sin();
+            (speed_before, heading_before) = (speed, heading);
+            [x, y, heading]
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use burn::tensor::TensorData;
+
+    fn poses(controls: Vec<f32>, k: usize, v0: f32, step_s: f64) -> Vec<f32> {
+        let device = Device::default();
+        let c = Tensor::<3>::from_data(TensorData::new(controls, [1, k, 2]), &device);
+        let v = Tensor::<2>::from_data(TensorData::new(vec![v0], [1, 1]), &device);
+        integrate(c, v, step_s).into_data().try_to_vec::<f32>().unwrap_or_default()
+    }
+
+    #[test]
+    fn the_row_version_gives_the_tensor_poses() {
+        let controls: Vec<f32> = (0..40).map(|i| ((i * 37 % 11) as f32 - 5.0) * 0.4).collect();
+        for (v0, step_s) in [(0.0, 0.1), (7.5, 0.1), (13.0, 0.5), (1.0, 0.5)] {
+            let tensor = poses(controls.clone(), 20, v0, step_s);
+            let row = integrate_row(&controls, v0, step_s);
+            assert_eq!(row.len(), 20);
+            for (j, p) in row.iter().enumerate() {
+                for c in 0..3 {
+                    let d = (p[c] - tensor[3 * j + c]).abs();
+                    assert!(d < 1e-4 * (1.0 + p[c].abs()), "v0 {v0} step {j}.{c}: {d}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn zero_controls_drive_at_constant_velocity() {
+        let p = poses(vec![0.0; 8], 4, 10.0, 0.5);
+        for j in 0..4 {
+            let want = 5.0 * (j + 1) as f32;
+            assert!((p[3 * j] - want).abs() < 1e-5, "x {} against {want}", p[3 * j]);
+            assert_eq!(p[3 * j + 1], 0.0);
+            assert_eq!(p[3 * j + 2], 0.0);
+        }
+    }
+
+    #[test]
+    fn a_steady_yaw_rate_follows_a_circle() {
+        // 12 m/s at 0.2 rad/s: radius 60 m; 20 steps of 0.1 s.
+        let k = 20;
+        let p = poses([0.0, 1.0].repeat(k), k, 12.0, 0.1);
+        for j in 0..k {
+            let (x, y, h) = (p[3 * j] as f64, p[3 * j + 1] as f64, p[3 * j + 2] as f64);
+            let r = (x * x + (y - 60.0).powi(2)).sqrt();
+            assert!((r - 60.0).abs() < 1e-2, "step {j}: radius {r}");
+            let want = 0.2 * 0.1 * (j + 1) as f64;
+            assert!((h - want).abs() < 1e-5, "step {j}: heading {h} against {want}");
+        }
+    }
+
+    #[test]
+    fn braking_stops_and_never_reverses() {
+        // 4 m/s, -4 m/s^2 for 2 s in 0.5 s steps: standing after 1 s.
+        let p = poses([-4.0, 0.0].repeat(4), 4, 4.0, 0.5);
+        let x: Vec<f32> = (0..4).map(|j| p[3 * j]).collect();
+        assert!((x[0] - 1.5).abs() < 1e-5 && (x[1] - 2.0).abs() < 1e-5, "{x:?}");
+        assert_eq!(x[2], x[1]);
+        assert_eq!(x[3], x[1]);
+    }
+}
