@@ -51,9 +51,10 @@ pub struct TrainArgs {
 
 pub fn run_train(a: &TrainArgs) -> Result<()> {
     let root = a.out.join(&a.profile);
-    let data = world(&a.profile, &root)?;
+    // The settings first: a malformed --train-config is refused before the world is generated.
     let cfg =
         train_profile(&a.profile, a.train_config.as_deref())?.config(a.planner.kind(), a.seed);
+    let data = world(&a.profile, &root)?;
     let tr = LogData::new(load_scenarios(&data.join(Split::Train.name()))?, &cfg.sample);
     let va = LogData::new(load_scenarios(&data.join(Split::TrainVal.name()))?, &cfg.sample);
     // The embedded profile trains into PLANNER/seed-K (a changed profile is refused there with

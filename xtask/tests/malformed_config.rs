@@ -16,7 +16,6 @@ fn corpus(case: &str) -> PathBuf {
 /// failed fast, left `DIR/tiny/<written>` absent and named the file.
 fn refused_by(args: &[&str], file: &Path, tag: &str, written: &str) -> String {
     let out_dir = std::env::temp_dir().join(format!("soe-{tag}-{}", std::process::id()));
-    let t0 = std::time::Instant::now();
     let out = Command::new(env!("CARGO_BIN_EXE_xtask"))
         .args(args)
         .arg(file)
@@ -26,11 +25,26 @@ fn refused_by(args: &[&str], file: &Path, tag: &str, written: &str) -> String {
         .unwrap();
     let stderr = String::from_utf8_lossy(&out.stderr).into_owned();
     assert!(!out.status.success(), "{tag} was accepted: {stderr}");
-    assert!(t0.elapsed().as_secs() < 30, "{tag}: refused only after {:?}", t0.elapsed());
-    assert!(!out_dir.join("tiny").join(written).exists(), "{tag}: {written} written");
+    // Refused before any work: nothing at all under the output folder (not even the world).
+    // Checked by what was written, not by a wall-clock bound, which a loaded machine breaks.
+    let wrote: Vec<_> = walk(&out_dir);
+    assert!(wrote.is_empty(), "{tag}: wrote {wrote:?} (and so {written}'s stage may have run)");
     let cfg_text = file.display().to_string();
     assert!(stderr.contains(&cfg_text), "{tag}: stderr does not name {cfg_text}: {stderr}");
     stderr
+}
+
+/// Every file under `dir` (none when it does not exist).
+fn walk(dir: &Path) -> Vec<PathBuf> {
+    let mut files = Vec::new();
+    let mut stack = vec![dir.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        for e in std::fs::read_dir(&d).into_iter().flatten().flatten() {
+            let p = e.path();
+            if p.is_dir() { stack.push(p) } else { files.push(p) }
+        }
+    }
+    files
 }
 
 /// Runs the pipeline on `case`.

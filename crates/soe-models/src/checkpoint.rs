@@ -92,8 +92,9 @@ pub fn check_model_config(cfg: &TrainConfig, path: &Path) -> Result<(), ModelErr
         ));
     }
     if let crate::kinematic::Decoder::Kinematic { step_s } = r.decoder {
-        let want = cfg.raster_stride() as f64 * soe_scenario::LOG_INTERVAL_US as f64 * 1e-6;
-        if (step_s - want).abs() > 1e-9 {
+        let want = cfg.raster_stride() as f64 * soe_scenario::LOG_INTERVAL_US as f64 / 1e6;
+        // NaN and infinities fail too.
+        if !step_s.is_finite() || (step_s - want).abs() > 1e-9 {
             return Err(bad(
                 "config.raster_cnn.decoder.step_s",
                 format!(
@@ -124,8 +125,8 @@ pub fn check_model_config(cfg: &TrainConfig, path: &Path) -> Result<(), ModelErr
         ));
     }
     if let crate::kinematic::Decoder::Kinematic { step_s } = p.decoder {
-        let want = soe_scenario::LOG_INTERVAL_US as f64 * 1e-6;
-        if (step_s - want).abs() > 1e-9 {
+        let want = soe_scenario::LOG_INTERVAL_US as f64 / 1e6;
+        if !step_s.is_finite() || (step_s - want).abs() > 1e-9 {
             return Err(bad(
                 "config.plantf.decoder.step_s",
                 format!("{step_s} s, but PlanTf's outputs are the log's {want} s steps"),
@@ -181,4 +182,34 @@ pub fn read_meta(dir: &Path) -> Result<CheckpointMeta, ModelError> {
     }
     check_model_config(&meta.config, &p)?;
     Ok(meta)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::kinematic::Decoder;
+    use crate::meta::PlannerKind;
+
+    #[test]
+    fn a_kinematic_step_off_the_outputs_spacing_is_refused() {
+        let path = Path::new("profile.ron");
+        let mut cfg = TrainConfig::default_for(PlannerKind::Raster, 0);
+        for step_s in [f64::NAN, 0.0, -0.5, 0.4, f64::INFINITY] {
+            cfg.raster_cnn.decoder = Decoder::Kinematic { step_s };
+            let e = check_model_config(&cfg, path).map(|_| ()).unwrap_err().to_string();
+            assert!(e.contains("raster_cnn.decoder.step_s"), "{step_s}: {e}");
+            cfg.plantf.decoder = Decoder::Kinematic { step_s };
+            cfg.raster_cnn.decoder = Decoder::Poses;
+            let e = check_model_config(&cfg, path).map(|_| ()).unwrap_err().to_string();
+            assert!(e.contains("plantf.decoder.step_s"), "{step_s}: {e}");
+            cfg.plantf.decoder = Decoder::Poses;
+        }
+        // 80 future steps over 16 outputs: 0.5 s; PlanTf's 80 outputs: 0.1 s.
+        cfg.raster_cnn.decoder = Decoder::Kinematic { step_s: 0.5 };
+        cfg.plantf.decoder = Decoder::Kinematic { step_s: 0.1 };
+        assert!(check_model_config(&cfg, path).is_ok());
+        cfg.raster_cnn.ego_dropout = 0.5;
+        let e = check_model_config(&cfg, path).map(|_| ()).unwrap_err().to_string();
+        assert!(e.contains("ego_dropout"), "{e}");
+    }
 }

@@ -46,10 +46,16 @@ impl Decoder {
 /// Integrates `controls [B, K, 2]` (acceleration, yaw rate, in head units) from the speeds
 /// `v0 [B, 1]` (m/s) into poses `[B, K, 3]` (x, y, heading) at the end of each step: speed and
 /// heading change linearly within a step and the step's displacement uses their midpoints.
-/// Speed is clamped at zero (a plan never reverses).
+/// The speed at the end of each step, `v0` plus the summed accelerations, is clamped at zero,
+/// so a plan does not reverse (beyond the first half step of an ego already rolling backwards,
+/// which the simulator's bicycle allows); braking past zero and then accelerating first
+/// cancels the excess, as the sum is clamped and not each step.
 pub fn integrate(controls: Tensor<3>, v0: Tensor<2>, step_s: f64) -> Tensor<3> {
     let [b, k, _] = controls.dims();
     let device = controls.device();
+    if k == 0 {
+        return Tensor::zeros([b, 0, 3], &device);
+    }
     let accel = controls.clone().narrow(2, 0, 1).reshape([b, k]) * (ACCEL_SCALE * step_s);
     let turn = controls.narrow(2, 1, 1).reshape([b, k]) * (YAW_RATE_SCALE * step_s);
     let speed = (accel.cumsum(1) + v0.clone()).clamp_min(0.0);

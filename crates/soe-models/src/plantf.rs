@@ -181,7 +181,9 @@ pub struct PlanTf {
     pub(crate) dim: usize,
     pub(crate) modes: usize,
     pub(crate) steps: usize,
-    /// Seconds per step of the kinematic decoder; 0 for the pose decoder.
+    /// Whether the mode head emits controls for the kinematic decoder (else poses).
+    pub(crate) kinematic: bool,
+    /// Seconds per step of the kinematic decoder.
     pub(crate) step_s: f64,
 }
 
@@ -218,6 +220,7 @@ impl PlanTfConfig {
             dim: d,
             modes: self.modes,
             steps: self.future_steps,
+            kinematic: !self.decoder.is_poses(),
             step_s: match self.decoder {
                 Decoder::Poses => 0.0,
                 Decoder::Kinematic { step_s } => step_s,
@@ -249,7 +252,7 @@ impl PlanTf {
     /// cos, sin): as it is, or integrated from `speed [B, 1]` by the kinematic decoder.
     fn trajectories(&self, out: Tensor<3>, speed: Tensor<2>, b: usize) -> Tensor<4> {
         let (k, steps) = (self.modes, self.steps);
-        if self.step_s <= 0.0 {
+        if !self.kinematic {
             return out.reshape([b, k, steps, 4]);
         }
         let speed = speed.repeat_dim(1, k).reshape([b * k, 1]);

@@ -318,7 +318,9 @@ pub struct PlanTfInference {
     dim: usize,
     modes: usize,
     steps: usize,
-    /// Seconds per step of the kinematic decoder; 0 for the pose decoder.
+    /// Whether the mode head emits controls for the kinematic decoder (else poses).
+    kinematic: bool,
+    /// Seconds per step of the kinematic decoder.
     step_s: f64,
 }
 
@@ -381,6 +383,7 @@ impl PlanTf {
             dim: d,
             modes: self.modes,
             steps: self.steps,
+            kinematic: self.kinematic,
             step_s: self.step_s,
         })
     }
@@ -570,7 +573,7 @@ impl PlanTfInference {
             )
             .0;
         let traj = self.loc_head.apply(&modes[best * d..(best + 1) * d], 1);
-        if self.step_s > 0.0 {
+        if self.kinematic {
             let poses = crate::kinematic::integrate_row(&traj, f.ego_state[3], self.step_s);
             for (o, [x, y, h]) in out.chunks_exact_mut(4).zip(poses) {
                 o.copy_from_slice(&[x, y, h.cos(), h.sin()]);

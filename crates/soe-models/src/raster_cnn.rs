@@ -160,7 +160,9 @@ pub struct RasterCnn {
     fc1: Linear,
     fc2: Linear,
     future_steps: usize,
-    /// Seconds per output step of the kinematic decoder; 0 for the pose decoder.
+    /// Whether the head emits controls for the kinematic decoder (else poses).
+    kinematic: bool,
+    /// Seconds per output step of the kinematic decoder.
     step_s: f64,
 }
 
@@ -189,6 +191,7 @@ impl RasterCnnConfig {
             fc2: LinearConfig::new(self.head_hidden, self.decoder.outputs(self.future_steps, 3))
                 .init(device),
             future_steps: self.future_steps,
+            kinematic: !self.decoder.is_poses(),
             step_s: match self.decoder {
                 Decoder::Poses => 0.0,
                 Decoder::Kinematic { step_s } => step_s,
@@ -272,7 +275,7 @@ impl RasterCnn {
         let speed = ego.clone().narrow(1, 0, 1);
         let h = relu(self.fc1.forward(Tensor::cat(vec![x, ego], 1)));
         let out = self.fc2.forward(h);
-        if self.step_s > 0.0 {
+        if self.kinematic {
             let controls = out.reshape([batch, self.future_steps, 2]);
             return kinematic::integrate(controls, speed, self.step_s);
         }

@@ -153,6 +153,8 @@ pub fn train_from(
     if train_data.is_empty() {
         return Err(ModelError::Config("no training samples".into()));
     }
+    // Configurations built in code get the checks a profile or meta.json gets.
+    crate::checkpoint::check_model_config(cfg, run)?;
     std::fs::create_dir_all(run)
         .map_err(|e| ModelError::Checkpoint { path: run.to_path_buf(), reason: e.to_string() })?;
     let dev = crate::cpu_device().autodiff();
