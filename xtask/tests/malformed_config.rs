@@ -13,7 +13,8 @@ fn corpus(case: &str) -> PathBuf {
 }
 
 /// Runs `xtask ARGS FILE --out DIR` on a corpus file; returns stderr after checking that it
-/// failed fast, left `DIR/tiny/<written>` absent and named the file.
+/// failed before writing anything under `DIR` (so `written`'s stage never ran) and named the
+/// file.
 fn refused_by(args: &[&str], file: &Path, tag: &str, written: &str) -> String {
     let out_dir = std::env::temp_dir().join(format!("soe-{tag}-{}", std::process::id()));
     let out = Command::new(env!("CARGO_BIN_EXE_xtask"))

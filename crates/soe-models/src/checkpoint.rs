@@ -91,10 +91,12 @@ pub fn check_model_config(cfg: &TrainConfig, path: &Path) -> Result<(), ModelErr
             format!("{} is not in 0..=1", r.ego_dropout),
         ));
     }
-    if let crate::kinematic::Decoder::Kinematic { step_s } = r.decoder {
-        let want = cfg.raster_stride() as f64 * soe_scenario::LOG_INTERVAL_US as f64 / 1e6;
-        // NaN and infinities fail too.
-        if !step_s.is_finite() || (step_s - want).abs() > 1e-9 {
+    let log_step_s = soe_scenario::LOG_INTERVAL_US as f64 / 1e6;
+    // A kinematic decoder's step must be its outputs' spacing (NaN and infinities fail too).
+    let step_off = |step_s: f64, want: f64| !step_s.is_finite() || (step_s - want).abs() > 1e-9;
+    if let Some(step_s) = r.decoder.kinematic_step() {
+        let want = cfg.raster_stride() as f64 * log_step_s;
+        if step_off(step_s, want) {
             return Err(bad(
                 "config.raster_cnn.decoder.step_s",
                 format!(
@@ -124,14 +126,13 @@ pub fn check_model_config(cfg: &TrainConfig, path: &Path) -> Result<(), ModelErr
             format!("{} heads do not divide dim {}", p.heads, p.dim),
         ));
     }
-    if let crate::kinematic::Decoder::Kinematic { step_s } = p.decoder {
-        let want = soe_scenario::LOG_INTERVAL_US as f64 / 1e6;
-        if !step_s.is_finite() || (step_s - want).abs() > 1e-9 {
-            return Err(bad(
-                "config.plantf.decoder.step_s",
-                format!("{step_s} s, but PlanTf's outputs are the log's {want} s steps"),
-            ));
-        }
+    if let Some(step_s) = p.decoder.kinematic_step()
+        && step_off(step_s, log_step_s)
+    {
+        return Err(bad(
+            "config.plantf.decoder.step_s",
+            format!("{step_s} s, but PlanTf's outputs are the log's {log_step_s} s steps"),
+        ));
     }
     if !(0.0..=1.0).contains(&p.state_dropout) {
         return Err(bad(

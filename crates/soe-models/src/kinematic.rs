@@ -37,6 +37,14 @@ impl Decoder {
         }
     }
 
+    /// The kinematic decoder's seconds per step; `None` for the pose head.
+    pub fn kinematic_step(self) -> Option<f64> {
+        match self {
+            Self::Poses => None,
+            Self::Kinematic { step_s } => Some(step_s),
+        }
+    }
+
     /// Whether this is the default (so that configurations without it serialise unchanged).
     pub fn is_poses(&self) -> bool {
         matches!(self, Self::Poses)

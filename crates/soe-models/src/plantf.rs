@@ -181,10 +181,9 @@ pub struct PlanTf {
     pub(crate) dim: usize,
     pub(crate) modes: usize,
     pub(crate) steps: usize,
-    /// Whether the mode head emits controls for the kinematic decoder (else poses).
-    pub(crate) kinematic: bool,
-    /// Seconds per step of the kinematic decoder.
-    pub(crate) step_s: f64,
+    /// Seconds per step when the mode head emits controls for the kinematic decoder; `None`
+    /// when it emits poses.
+    pub(crate) kinematic_step_s: Option<f64>,
 }
 
 impl PlanTfConfig {
@@ -220,11 +219,7 @@ impl PlanTfConfig {
             dim: d,
             modes: self.modes,
             steps: self.future_steps,
-            kinematic: !self.decoder.is_poses(),
-            step_s: match self.decoder {
-                Decoder::Poses => 0.0,
-                Decoder::Kinematic { step_s } => step_s,
-            },
+            kinematic_step_s: self.decoder.kinematic_step(),
         }
     }
 }
@@ -250,14 +245,15 @@ impl PlanTf {
 
     /// The mode head's output `[B, modes, steps * (4 or 2)]` as `[B, modes, steps, 4]` (x, y,
     /// cos, sin): as it is, or integrated from `speed [B, 1]` by the kinematic decoder.
-    fn trajectories(&self, out: Tensor<3>, speed: Tensor<2>, b: usize) -> Tensor<4> {
-        let (k, steps) = (self.modes, self.steps);
-        if !self.kinematic {
+    fn trajectories(&self, out: Tensor<3>, speed: Tensor<2>) -> Tensor<4> {
+        let [b, k, _] = out.dims();
+        let steps = self.steps;
+        let Some(step_s) = self.kinematic_step_s else {
             return out.reshape([b, k, steps, 4]);
-        }
+        };
         let speed = speed.repeat_dim(1, k).reshape([b * k, 1]);
         let controls = out.reshape([b * k, steps, 2]);
-        let poses = kinematic::integrate(controls, speed, self.step_s);
+        let poses = kinematic::integrate(controls, speed, step_s);
         let heading = poses.clone().narrow(2, 2, 1);
         Tensor::cat(vec![poses.narrow(2, 0, 2), heading.clone().cos(), heading.sin()], 2)
             .reshape([b, k, steps, 4])
@@ -316,7 +312,7 @@ impl PlanTf {
         // Decoder on the ego token.
         let ego_tok = enc.clone().narrow(1, 0, 1).reshape([b, d]);
         let modes = self.mode_proj.forward(ego_tok).reshape([b, self.modes, d]);
-        let trajectories = self.trajectories(self.loc_head.forward(modes.clone()), speed_now, b);
+        let trajectories = self.trajectories(self.loc_head.forward(modes.clone()), speed_now);
         let logits = self.pi_head.forward(modes).reshape([b, self.modes]);
         let predictions =
             self.pred_head.forward(enc.narrow(1, 1, a - 1)).reshape([b, a - 1, self.steps, 2]);

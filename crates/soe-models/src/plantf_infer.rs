@@ -318,10 +318,8 @@ pub struct PlanTfInference {
     dim: usize,
     modes: usize,
     steps: usize,
-    /// Whether the mode head emits controls for the kinematic decoder (else poses).
-    kinematic: bool,
-    /// Seconds per step of the kinematic decoder.
-    step_s: f64,
+    /// Seconds per step of the kinematic decoder (`PlanTf::kinematic_step_s`).
+    kinematic_step_s: Option<f64>,
 }
 
 impl PlanTf {
@@ -383,8 +381,7 @@ impl PlanTf {
             dim: d,
             modes: self.modes,
             steps: self.steps,
-            kinematic: self.kinematic,
-            step_s: self.step_s,
+            kinematic_step_s: self.kinematic_step_s,
         })
     }
 }
@@ -573,8 +570,8 @@ impl PlanTfInference {
             )
             .0;
         let traj = self.loc_head.apply(&modes[best * d..(best + 1) * d], 1);
-        if self.kinematic {
-            let poses = crate::kinematic::integrate_row(&traj, f.ego_state[3], self.step_s);
+        if let Some(step_s) = self.kinematic_step_s {
+            let poses = crate::kinematic::integrate_row(&traj, f.ego_state[3], step_s);
             for (o, [x, y, h]) in out.chunks_exact_mut(4).zip(poses) {
                 o.copy_from_slice(&[x, y, h.cos(), h.sin()]);
             }

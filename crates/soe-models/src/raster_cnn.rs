@@ -160,10 +160,9 @@ pub struct RasterCnn {
     fc1: Linear,
     fc2: Linear,
     future_steps: usize,
-    /// Whether the head emits controls for the kinematic decoder (else poses).
-    kinematic: bool,
-    /// Seconds per output step of the kinematic decoder.
-    step_s: f64,
+    /// Seconds per output step when the head emits controls for the kinematic decoder;
+    /// `None` when it emits poses.
+    kinematic_step_s: Option<f64>,
 }
 
 /// Ego scalars fed to the head: speed, acceleration.
@@ -191,11 +190,7 @@ impl RasterCnnConfig {
             fc2: LinearConfig::new(self.head_hidden, self.decoder.outputs(self.future_steps, 3))
                 .init(device),
             future_steps: self.future_steps,
-            kinematic: !self.decoder.is_poses(),
-            step_s: match self.decoder {
-                Decoder::Poses => 0.0,
-                Decoder::Kinematic { step_s } => step_s,
-            },
+            kinematic_step_s: self.decoder.kinematic_step(),
         }
     }
 }
@@ -275,9 +270,9 @@ impl RasterCnn {
         let speed = ego.clone().narrow(1, 0, 1);
         let h = relu(self.fc1.forward(Tensor::cat(vec![x, ego], 1)));
         let out = self.fc2.forward(h);
-        if self.kinematic {
+        if let Some(step_s) = self.kinematic_step_s {
             let controls = out.reshape([batch, self.future_steps, 2]);
-            return kinematic::integrate(controls, speed, self.step_s);
+            return kinematic::integrate(controls, speed, step_s);
         }
         out.reshape([batch, self.future_steps, 3])
     }
