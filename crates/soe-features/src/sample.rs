@@ -39,7 +39,21 @@ pub struct SampleConfig {
     /// Heading change over the horizon (rad) from which an item counts as a curve.
     #[serde(default, skip_serializing_if = "is_zero_f64")]
     pub curve_min_heading: f64,
+    /// Extra copies of every item whose expert comes to a stop (below [`STOPPED_MPS`]) within
+    /// the target's horizon, slowing by more than [`Self::brake_min_drop`] from its current
+    /// speed: stopping behind a lead or for a pedestrian is a few samples per scenario, and the
+    /// default models drive into stopped leads even on their training scenarios
+    /// (docs/models.md, 4j). An item that is also a curve gets the larger of the two counts. 0:
+    /// off (left out of the key).
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub brake_repeats: usize,
+    /// Speed drop (m/s) to the stop from which an item counts as braking.
+    #[serde(default, skip_serializing_if = "is_zero_f64")]
+    pub brake_min_drop: f64,
 }
+
+/// Speed (m/s) below which the expert counts as stopped for [`SampleConfig::brake_repeats`].
+pub const STOPPED_MPS: f64 = 1.0;
 
 fn is_zero(v: &usize) -> bool {
     *v == 0
@@ -60,6 +74,8 @@ impl Default for SampleConfig {
             recovery_steps: 0,
             curve_repeats: 0,
             curve_min_heading: 0.0,
+            brake_repeats: 0,
+            brake_min_drop: 0.0,
         }
     }
 }

@@ -119,6 +119,7 @@ fn bench(c: &mut Criterion) {
                                 target,
                                 agent_target,
                                 agent_mask,
+                                None,
                             );
                             let grads = GradientsParams::from_grads(l.total.backward(), &model);
                             model = optim.step(1e-4, model.clone(), grads);

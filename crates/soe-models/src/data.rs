@@ -76,10 +76,29 @@ pub struct LogData {
     future_steps: usize,
 }
 
+/// How many more times the item at log index `k` of `s` is repeated: curves and braking
+/// oversampled (`SampleConfig::curve_repeats`, `brake_repeats`).
+fn extra_copies(s: &Scenario, k: usize, cfg: &SampleConfig) -> usize {
+    let Some(future) = s.ego.get(k..=k + cfg.future_steps) else {
+        return 0;
+    };
+    let curve = cfg.curve_repeats > 0 && {
+        let (a, b) = (future[0].pose.heading, future[cfg.future_steps].pose.heading);
+        angle_diff(b, a).abs() > cfg.curve_min_heading
+    };
+    let brake = cfg.brake_repeats > 0 && {
+        let slowest = future.iter().map(|e| e.vx).fold(f64::INFINITY, f64::min);
+        slowest < soe_features::sample::STOPPED_MPS && future[0].vx - slowest > cfg.brake_min_drop
+    };
+    let of = |on: bool, n: usize| if on { n } else { 0 };
+    of(curve, cfg.curve_repeats).max(of(brake, cfg.brake_repeats))
+}
+
 impl LogData {
     /// Every `stride`-th log index with `history` samples before and `future` after; items on
-    /// a curve (`curve_min_heading`) repeated `curve_repeats` more times, right after the
-    /// original, so that an epoch's order stays a function of the settings alone.
+    /// a curve (`curve_min_heading`) or braking (`brake_min_drop`) repeated `curve_repeats` or
+    /// `brake_repeats` more times, right after the original, so that an epoch's order stays a
+    /// function of the settings alone.
     pub fn new(scenarios: Vec<Scenario>, cfg: &SampleConfig) -> Self {
         let maps: Vec<MapIndex> = scenarios.par_iter().map(|s| MapIndex::new(&s.map)).collect();
         let obs: Vec<LogObservations> = scenarios.par_iter().map(LogObservations::new).collect();
@@ -89,12 +108,7 @@ impl LogData {
             while k + cfg.future_steps < s.ego.len() {
                 let item = SampleItem { scenario: i, log_index: k, visited: None };
                 items.push(item);
-                if cfg.curve_repeats > 0 {
-                    let (a, b) = (s.ego[k].pose.heading, s.ego[k + cfg.future_steps].pose.heading);
-                    if angle_diff(b, a).abs() > cfg.curve_min_heading {
-                        items.extend(std::iter::repeat_n(item, cfg.curve_repeats));
-                    }
-                }
+                items.extend(std::iter::repeat_n(item, extra_copies(s, k, cfg)));
                 k += cfg.stride.max(1);
             }
         }
@@ -419,6 +433,25 @@ mod tests {
         // Off, the settings serialise as before: the training folder's key does not move.
         let text = serde_json::to_string(&base).unwrap();
         assert!(!text.contains("curve"), "{text}");
+    }
+
+    #[test]
+    fn braking_items_are_repeated_and_steady_ones_are_not() {
+        let scen = || vec![builder::straight_road_scenario(), builder::red_light_scenario(40.0)];
+        let base = SampleConfig { stride: 5, ..SampleConfig::default() };
+        let plain = LogData::new(scen(), &base);
+        let braking = SampleConfig { brake_repeats: 3, brake_min_drop: 2.0, ..base };
+        let more = LogData::new(scen(), &braking);
+        let count = |d: &LogData, i: usize| d.items.iter().filter(|x| x.scenario == i).count();
+        assert_eq!(count(&more, 0), count(&plain, 0), "the steady 8 m/s expert never brakes");
+        let (p, m) = (count(&plain, 1), count(&more, 1));
+        assert!(m > p && (m - p) % 3 == 0, "{p} -> {m}");
+        // Copies follow their original.
+        let first = more.items.iter().position(|x| x.scenario == 1).unwrap();
+        let runs = more.items[first..].windows(2).filter(|w| w[0] == w[1]).count();
+        assert_eq!(runs, m - p);
+        let text = serde_json::to_string(&base).unwrap();
+        assert!(!text.contains("brake"), "{text}");
     }
 
     /// The raster target (every 0.5 s) of item `item`.

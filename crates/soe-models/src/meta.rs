@@ -67,6 +67,29 @@ pub struct TrainConfig {
     pub vector: VectorConfig,
     /// PlanTf sizes.
     pub plantf: PlanTfConfig,
+    /// Extra loss terms (none by default, so older configurations keep their keys).
+    #[serde(default, skip_serializing_if = "LossConfig::is_plain")]
+    pub loss: LossConfig,
+}
+
+/// Loss terms beyond each planner's own (RasterCnn's pose regression, PlanTF's reg + cls +
+/// pred).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LossConfig {
+    /// Weight of a smooth L1 term on the plan's per-step speed (m/s) and yaw rate (units of
+    /// 0.2 rad/s) against the target's (`loss::rate_loss`): the pose loss is dominated by the
+    /// far poses, so the first second's controls, which the tracker follows, are fitted last
+    /// (docs/models.md, 4h and 4j). 0 turns it off.
+    #[serde(default)]
+    pub rates: f64,
+}
+
+impl LossConfig {
+    /// Whether no extra term is on.
+    pub fn is_plain(&self) -> bool {
+        *self == Self::default()
+    }
 }
 
 impl TrainConfig {
@@ -87,6 +110,16 @@ impl TrainConfig {
             raster,
             vector: VectorConfig { max_agents: 16, max_polylines: 32, ..VectorConfig::default() },
             plantf: PlanTfConfig::default(),
+            loss: LossConfig::default(),
+        }
+    }
+
+    /// Seconds between the planner's output poses.
+    pub fn output_step_s(&self) -> f64 {
+        let log_step_s = soe_scenario::LOG_INTERVAL_US as f64 / 1e6;
+        match self.planner {
+            PlannerKind::Raster => self.raster_stride() as f64 * log_step_s,
+            PlannerKind::Plantf => log_step_s,
         }
     }
 

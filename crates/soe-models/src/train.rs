@@ -4,7 +4,7 @@
 //! epoch, item).
 
 use crate::data::{Batch, LogData, make_batch, mix};
-use crate::loss::{plantf_loss, raster_loss};
+use crate::loss::{plantf_loss, raster_loss, rate_loss, with_cos_sin};
 use crate::optim::{clip_global_norm, optimizer, scheduler};
 use crate::{ModelError, PlanTf, RasterCnn};
 // Moved down to break the checkpoint/train/planner cycle; re-exported so paths stay.
@@ -32,11 +32,25 @@ pub fn last_epoch(run: &Path) -> Option<usize> {
         .max()
 }
 
-fn loss_of_raster(model: &RasterCnn, b: Batch) -> (Tensor<1>, Tensor<3>, Tensor<3>) {
+/// `(weight, step_s)` of the rate term, if it is on.
+fn rate_term(cfg: &TrainConfig) -> Option<(f64, f64)> {
+    (cfg.loss.rates != 0.0).then(|| (cfg.loss.rates, cfg.output_step_s()))
+}
+
+fn loss_of_raster(
+    model: &RasterCnn,
+    b: Batch,
+    rates: Option<(f64, f64)>,
+) -> (Tensor<1>, Tensor<3>, Tensor<3>) {
     match b {
         Batch::Raster { raster, ego, target } => {
             let pred = model.forward(raster, ego);
-            (raster_loss(pred.clone(), target.clone()), pred, target)
+            let mut loss = raster_loss(pred.clone(), target.clone());
+            if let Some((weight, step_s)) = rates {
+                let (p, t) = (with_cos_sin(pred.clone()), with_cos_sin(target.clone()));
+                loss = loss + rate_loss(p, t, step_s) * weight;
+            }
+            (loss, pred, target)
         }
         Batch::PlanTf { target, .. } => {
             (Tensor::zeros([1], &target.device()), target.clone(), target)
@@ -44,12 +58,16 @@ fn loss_of_raster(model: &RasterCnn, b: Batch) -> (Tensor<1>, Tensor<3>, Tensor<
     }
 }
 
-fn loss_of_plantf(model: &PlanTf, b: Batch) -> (Tensor<1>, Tensor<3>, Tensor<3>) {
+fn loss_of_plantf(
+    model: &PlanTf,
+    b: Batch,
+    rates: Option<(f64, f64)>,
+) -> (Tensor<1>, Tensor<3>, Tensor<3>) {
     match b {
         Batch::PlanTf { input, target, agent_target, agent_mask } => {
             let out = model.forward(*input);
             let best = crate::planner::most_likely(&out);
-            let l = plantf_loss(out, target.clone(), agent_target, agent_mask);
+            let l = plantf_loss(out, target.clone(), agent_target, agent_mask, rates);
             (l.total, best, target)
         }
         Batch::Raster { target, .. } => {
@@ -158,6 +176,7 @@ pub fn train_from(
     std::fs::create_dir_all(run)
         .map_err(|e| ModelError::Checkpoint { path: run.to_path_buf(), reason: e.to_string() })?;
     let dev = crate::cpu_device().autodiff();
+    let rates = rate_term(cfg);
     match cfg.planner {
         PlannerKind::Raster => run_epochs(
             cfg,
@@ -166,7 +185,7 @@ pub fn train_from(
             run,
             start,
             &dev,
-            loss_of_raster,
+            |m: &RasterCnn, b| loss_of_raster(m, b, rates),
             |c, d| deterministic_ids(c.raster_cnn.init(d), c.seed),
             &mut on_epoch,
         ),
@@ -177,7 +196,7 @@ pub fn train_from(
             run,
             start,
             &dev,
-            loss_of_plantf,
+            |m: &PlanTf, b| loss_of_plantf(m, b, rates),
             |c, d| deterministic_ids(c.plantf.init(d), c.seed),
             &mut on_epoch,
         ),
