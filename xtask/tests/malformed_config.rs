@@ -17,6 +17,8 @@ fn corpus(case: &str) -> PathBuf {
 /// file.
 fn refused_by(args: &[&str], file: &Path, tag: &str, written: &str) -> String {
     let out_dir = std::env::temp_dir().join(format!("soe-{tag}-{}", std::process::id()));
+    // A folder left by an earlier run whose process had the same id is not this run's output.
+    let _ = std::fs::remove_dir_all(&out_dir);
     let out = Command::new(env!("CARGO_BIN_EXE_xtask"))
         .args(args)
         .arg(file)
@@ -29,6 +31,7 @@ fn refused_by(args: &[&str], file: &Path, tag: &str, written: &str) -> String {
     // Refused before any work: nothing at all under the output folder (not even the world).
     // Checked by what was written, not by a wall-clock bound, which a loaded machine breaks.
     let wrote: Vec<_> = walk(&out_dir);
+    let _ = std::fs::remove_dir_all(&out_dir);
     assert!(wrote.is_empty(), "{tag}: wrote {wrote:?} (and so {written}'s stage may have run)");
     let cfg_text = file.display().to_string();
     assert!(stderr.contains(&cfg_text), "{tag}: stderr does not name {cfg_text}: {stderr}");

@@ -68,9 +68,18 @@ pub fn integrate(controls: Tensor<3>, v0: Tensor<2>, step_s: f64) -> Tensor<3> {
     let turn = controls.narrow(2, 1, 1).reshape([b, k]) * (YAW_RATE_SCALE * step_s);
     let speed = (accel.cumsum(1) + v0.clone()).clamp_min(0.0);
     let heading = turn.cumsum(1);
-    let speed_before = Tensor::cat(vec![v0, speed.clone().narrow(1, 0, k - 1)], 1);
-    let heading_before =
-        Tensor::cat(vec![Tensor::zeros([b, 1], &device), heading.clone().narrow(1, 0, k - 1)], 1);
+    // Burn refuses zero-length narrows, so a one-step plan starts from v0 and 0 alone.
+    let (speed_before, heading_before) = if k == 1 {
+        (v0, Tensor::zeros([b, 1], &device))
+    } else {
+        (
+            Tensor::cat(vec![v0, speed.clone().narrow(1, 0, k - 1)], 1),
+            Tensor::cat(
+                vec![Tensor::zeros([b, 1], &device), heading.clone().narrow(1, 0, k - 1)],
+                1,
+            ),
+        )
+    };
     let ds = (speed_before + speed) * (0.5 * step_s);
     let mid = (heading_before + heading.clone()) * 0.5;
     let x = (ds.clone() * mid.clone().cos()).cumsum(1);
@@ -127,6 +136,18 @@ mod tests {
                 }
             }
         }
+    }
+
+    #[test]
+    fn a_one_step_plan_integrates_like_its_row() {
+        // One output step (a raster head with future_steps 1): no zero-length narrow.
+        let tensor = poses(vec![-1.0, 0.5], 1, 6.0, 0.5);
+        let row = integrate_row(&[-1.0, 0.5], 6.0, 0.5);
+        assert_eq!(tensor.len(), 3);
+        for c in 0..3 {
+            assert!((row[0][c] - tensor[c]).abs() < 1e-5, "{c}: {} vs {}", row[0][c], tensor[c]);
+        }
+        assert!((tensor[0] - 2.875).abs() < 0.01, "(6 + 5.5) / 2 * 0.5 m along a slight turn");
     }
 
     #[test]
