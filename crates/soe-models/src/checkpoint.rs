@@ -4,7 +4,7 @@
 //! the other planner) become [`ModelError::CheckpointMismatch`] naming the file.
 
 use crate::ModelError;
-use crate::meta::{CheckpointMeta, TrainConfig};
+use crate::meta::{CheckpointMeta, PlannerKind, TrainConfig};
 use burn::module::Module;
 use std::io::Read;
 use std::path::Path;
@@ -91,11 +91,10 @@ pub fn check_model_config(cfg: &TrainConfig, path: &Path) -> Result<(), ModelErr
             format!("{} is not in 0..=1", r.ego_dropout),
         ));
     }
-    let log_step_s = soe_scenario::LOG_INTERVAL_US as f64 / 1e6;
     // A kinematic decoder's step must be its outputs' spacing (NaN and infinities fail too).
     let step_off = |step_s: f64, want: f64| !step_s.is_finite() || (step_s - want).abs() > 1e-9;
     if let Some(step_s) = r.decoder.kinematic_step() {
-        let want = cfg.raster_stride() as f64 * log_step_s;
+        let want = cfg.output_step_s(PlannerKind::Raster);
         if step_off(step_s, want) {
             return Err(bad(
                 "config.raster_cnn.decoder.step_s",
@@ -126,12 +125,13 @@ pub fn check_model_config(cfg: &TrainConfig, path: &Path) -> Result<(), ModelErr
             format!("{} heads do not divide dim {}", p.heads, p.dim),
         ));
     }
+    let plantf_step_s = cfg.output_step_s(PlannerKind::Plantf);
     if let Some(step_s) = p.decoder.kinematic_step()
-        && step_off(step_s, log_step_s)
+        && step_off(step_s, plantf_step_s)
     {
         return Err(bad(
             "config.plantf.decoder.step_s",
-            format!("{step_s} s, but PlanTf's outputs are the log's {log_step_s} s steps"),
+            format!("{step_s} s, but PlanTf's outputs are the log's {plantf_step_s} s steps"),
         ));
     }
     if !(0.0..=1.0).contains(&p.state_dropout) {
@@ -189,7 +189,6 @@ pub fn read_meta(dir: &Path) -> Result<CheckpointMeta, ModelError> {
 mod tests {
     use super::*;
     use crate::kinematic::Decoder;
-    use crate::meta::PlannerKind;
 
     #[test]
     fn a_kinematic_step_off_the_outputs_spacing_is_refused() {

@@ -87,6 +87,12 @@ pub fn integrate(controls: Tensor<3>, v0: Tensor<2>, step_s: f64) -> Tensor<3> {
     Tensor::stack(vec![x, y, heading], 2)
 }
 
+/// (x, y, heading) poses `[B, S, 3]` as (x, y, cos, sin), PlanTF's pose layout.
+pub fn with_cos_sin(poses: Tensor<3>) -> Tensor<3> {
+    let h = poses.clone().narrow(2, 2, 1);
+    Tensor::cat(vec![poses.narrow(2, 0, 2), h.clone().cos(), h.sin()], 2)
+}
+
 /// [`integrate`] of one row of `controls` (`[K * 2]`) on plain floats, for inference on
 /// plain buffers: the same steps in the same order, so the same poses up to rounding.
 pub fn integrate_row(controls: &[f32], v0: f32, step_s: f64) -> Vec<[f32; 3]> {

@@ -15,15 +15,17 @@ pub fn raster_loss(pred: Tensor<3>, target: Tensor<3>) -> Tensor<1> {
 /// Per-step speed (m/s) and yaw rate (units of `kinematic::YAW_RATE_SCALE`) of poses
 /// `[B, S, 4]` (x, y, cos, sin) that are `step_s` apart, starting from the ego at the origin,
 /// heading 0: `[B, S, 2]`. The yaw rate is the sine of each step's heading change over the
-/// step, exact to 0.1 % below 0.1 rad per step.
+/// step, exact to 0.1 % below 0.1 rad per step. `S` must be at least 1 ([`rate_loss`] checks).
 fn rates(poses: Tensor<3>, step_s: f64) -> Tensor<3> {
     let [b, s, _] = poses.dims();
     let device = poses.device();
     let origin = Tensor::<1>::from_floats([0.0, 0.0, 1.0, 0.0], &device).reshape([1, 1, 4]);
     let origin = origin.repeat_dim(0, b);
-    let before = match s {
-        0 | 1 => origin,
-        _ => Tensor::cat(vec![origin, poses.clone().narrow(1, 0, s - 1)], 1),
+    // Burn refuses zero-length narrows: a one-step plan starts from the origin alone.
+    let before = if s > 1 {
+        Tensor::cat(vec![origin, poses.clone().narrow(1, 0, s - 1)], 1)
+    } else {
+        origin
     };
     let d = poses.clone() - before.clone();
     let dist = d.narrow(2, 0, 2).square().sum_dim(2).add_scalar(1e-6).sqrt();
@@ -31,12 +33,6 @@ fn rates(poses: Tensor<3>, step_s: f64) -> Tensor<3> {
     let (c1, s1) = (poses.clone().narrow(2, 2, 1), poses.narrow(2, 3, 1));
     let turn = c0 * s1 - s0 * c1;
     Tensor::cat(vec![dist / step_s, turn / (step_s * crate::kinematic::YAW_RATE_SCALE)], 2)
-}
-
-/// (x, y, heading) poses `[B, S, 3]` as (x, y, cos, sin).
-pub fn with_cos_sin(poses: Tensor<3>) -> Tensor<3> {
-    let h = poses.clone().narrow(2, 2, 1);
-    Tensor::cat(vec![poses.narrow(2, 0, 2), h.clone().cos(), h.sin()], 2)
 }
 
 /// Smooth L1 between the per-step speeds and yaw rates of `pred` and `target` (both `[B, S,
@@ -106,7 +102,7 @@ pub fn plantf_loss(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::kinematic::integrate;
+    use crate::kinematic::{integrate, with_cos_sin};
     use burn::tensor::TensorData;
 
     /// Kinematic poses of constant controls (acceleration, yaw rate in head units) as

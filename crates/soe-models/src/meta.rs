@@ -114,10 +114,11 @@ impl TrainConfig {
         }
     }
 
-    /// Seconds between the planner's output poses.
-    pub fn output_step_s(&self) -> f64 {
+    /// Seconds between `planner`'s output poses under these settings (what a kinematic
+    /// decoder's `step_s` must be, and the rate loss's step).
+    pub fn output_step_s(&self, planner: PlannerKind) -> f64 {
         let log_step_s = soe_scenario::LOG_INTERVAL_US as f64 / 1e6;
-        match self.planner {
+        match planner {
             PlannerKind::Raster => self.raster_stride() as f64 * log_step_s,
             PlannerKind::Plantf => log_step_s,
         }

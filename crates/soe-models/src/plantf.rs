@@ -253,9 +253,7 @@ impl PlanTf {
         };
         let speed = speed.repeat_dim(1, k).reshape([b * k, 1]);
         let controls = out.reshape([b * k, steps, 2]);
-        let poses = kinematic::integrate(controls, speed, step_s);
-        let heading = poses.clone().narrow(2, 2, 1);
-        Tensor::cat(vec![poses.narrow(2, 0, 2), heading.clone().cos(), heading.sin()], 2)
+        kinematic::with_cos_sin(kinematic::integrate(controls, speed, step_s))
             .reshape([b, k, steps, 4])
     }
 

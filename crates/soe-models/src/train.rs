@@ -4,7 +4,8 @@
 //! epoch, item).
 
 use crate::data::{Batch, LogData, make_batch, mix};
-use crate::loss::{plantf_loss, raster_loss, rate_loss, with_cos_sin};
+use crate::kinematic::with_cos_sin;
+use crate::loss::{plantf_loss, raster_loss, rate_loss};
 use crate::optim::{clip_global_norm, optimizer, scheduler};
 use crate::{ModelError, PlanTf, RasterCnn};
 // Moved down to break the checkpoint/train/planner cycle; re-exported so paths stay.
@@ -34,7 +35,7 @@ pub fn last_epoch(run: &Path) -> Option<usize> {
 
 /// `(weight, step_s)` of the rate term, if it is on.
 fn rate_term(cfg: &TrainConfig) -> Option<(f64, f64)> {
-    (cfg.loss.rates != 0.0).then(|| (cfg.loss.rates, cfg.output_step_s()))
+    (cfg.loss.rates != 0.0).then(|| (cfg.loss.rates, cfg.output_step_s(cfg.planner)))
 }
 
 fn loss_of_raster(

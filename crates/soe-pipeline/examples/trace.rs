@@ -48,10 +48,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     };
     let (ckpt, scenarios) = (PathBuf::from(ckpt), PathBuf::from(scenarios));
     let mut planner = LearnedPlanner::load(&ckpt, "traced")?;
-    let set = ScenarioSet::load(&scenarios)?;
+    // Read once: the set simulates them, the copies give each log its scenario's expert.
+    let by_id: Vec<Scenario> = load_scenarios(&scenarios)?;
+    let set = ScenarioSet::from_scenarios(by_id.clone());
     let config = EvalConfig { keep_logs: true, ..EvalConfig::nuplan(AgentMode::NonReactive) };
     let run = evaluate(&mut planner, &set, &config)?;
-    let by_id: Vec<Scenario> = load_scenarios(&scenarios)?;
     let f = |v: Option<f64>| v.map_or_else(|| "    -".to_string(), |x| format!("{x:5.1}"));
     let h = |v: Option<f64>| v.map_or_else(|| "     -".to_string(), |x| format!("{x:+.3}"));
     for log in &run.logs {
