@@ -21,7 +21,13 @@ use soe_sim::Planner;
 /// first one it gets; with PlanTF's re-centred target, whose headings stay parallel to the
 /// lane, the LQR never steers back: docs/models.md, Why the experts fail).
 fn overfit_config(planner: PlannerKind, decoder: Decoder) -> TrainConfig {
-    let raster = RasterConfig { size_px: 48, m_per_px: 1.0, history_frames: 0, ahead_m: 12.0 };
+    let raster = RasterConfig {
+        size_px: 48,
+        m_per_px: 1.0,
+        history_frames: 0,
+        ahead_m: 12.0,
+        agent_speed_mps: 0.0,
+    };
     let mut c = TrainConfig {
         planner,
         seed: 3,

@@ -130,4 +130,6 @@ fn a_training_config_for_the_wrong_planner_or_raster_is_refused() {
     assert!(e.contains("raster.raster_cnn.in_channels") && e.contains("7 channels"), "{e}");
     let e = train_refused("kinematic_step.ron");
     assert!(e.contains("raster_cnn.decoder.step_s") && e.contains("0.5 s apart"), "{e}");
+    let e = train_refused("negative_agent_speed.ron");
+    assert!(e.contains("raster.raster.agent_speed_mps") && e.contains("is -2"), "{e}");
 }

@@ -163,6 +163,15 @@ impl TrainProfile {
                     "size_px and m_per_px must be positive".into(),
                 ));
             }
+            if !(c.raster.agent_speed_mps.is_finite() && c.raster.agent_speed_mps >= 0.0) {
+                return Err(bad(
+                    &format!("{name}.raster.agent_speed_mps"),
+                    format!(
+                        "is {}; it must be 0 (off) or a positive speed",
+                        c.raster.agent_speed_mps
+                    ),
+                ));
+            }
             crate::checkpoint::check_model_config(c, origin)?;
         }
         let d = &self.dagger;

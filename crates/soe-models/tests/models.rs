@@ -19,7 +19,13 @@ fn raster_cnn_shapes_and_overfit() {
     let s = builder::straight_road_scenario();
     let map = MapIndex::new(&s.map);
     let obs = LogObservations::new(&s);
-    let rcfg = RasterConfig { size_px: 64, m_per_px: 1.0, history_frames: 1, ahead_m: 0.0 };
+    let rcfg = RasterConfig {
+        size_px: 64,
+        m_per_px: 1.0,
+        history_frames: 1,
+        ahead_m: 0.0,
+        agent_speed_mps: 0.0,
+    };
     let rasters: Vec<_> = [30usize, 40]
         .iter()
         .map(|&k| build_raster(&obs.scene(&s, &map, k, 20), &rcfg).unwrap())

@@ -12,7 +12,13 @@ use soe_sim::{SimConfig, simulate};
 use std::path::PathBuf;
 
 fn tiny(planner: PlannerKind, seed: u64) -> TrainConfig {
-    let raster = RasterConfig { size_px: 32, m_per_px: 2.0, history_frames: 0, ahead_m: 0.0 };
+    let raster = RasterConfig {
+        size_px: 32,
+        m_per_px: 2.0,
+        history_frames: 0,
+        ahead_m: 0.0,
+        agent_speed_mps: 0.0,
+    };
     TrainConfig {
         planner,
         seed,
