@@ -19,6 +19,12 @@ pub use sample::{SampleConfig, TrainingSample, samples_from_scenario};
 pub use scene::SceneView;
 pub use vector::{VectorConfig, VectorFeatures, build_vector, build_vector_for};
 
+/// serde's `skip_serializing_if` for the optional f64 settings that are off at 0: left out of
+/// the file, and so of the training folder's key, while off.
+pub(crate) fn is_zero_f64(v: &f64) -> bool {
+    *v == 0.0
+}
+
 /// Version of what the builders compute for a given configuration: raised whenever the
 /// features or targets of an unchanged config change (2: anti-aliased raster, Hermite
 /// recovery target with tangent headings), so that training folders keyed by a config are

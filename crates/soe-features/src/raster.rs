@@ -10,7 +10,7 @@ use crate::frame::EgoFrame;
 use crate::scene::SceneView;
 use serde::{Deserialize, Serialize};
 use soe_scenario::geometry::{Point, box_corners};
-use soe_scenario::{Layer, LightStatus, VehicleParameters};
+use soe_scenario::{Layer, LightStatus, ObservedAgent, VehicleParameters};
 
 /// Raster size and content.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -29,12 +29,8 @@ pub struct RasterConfig {
     /// When positive, one more channel: each agent's box now, filled with its speed over this
     /// value (saturating at 1). A stopped lead and a moving one otherwise differ only by a
     /// pixel's shift against the past frame (0: no such channel, nuPlan's raster).
-    #[serde(default, skip_serializing_if = "is_zero")]
+    #[serde(default, skip_serializing_if = "crate::is_zero_f64")]
     pub agent_speed_mps: f64,
-}
-
-fn is_zero(v: &f64) -> bool {
-    *v == 0.0
 }
 
 impl Default for RasterConfig {
@@ -254,30 +250,28 @@ pub fn build_raster_for(
         let fp = to_local(&vehicle.footprint(ego.pose));
         canvas.of(&mut data, 0).fill(&fp, 1.0);
     }
-    // Agents now and in the past.
+    // Agents now and in the past, each box filled with `value` (left out where it is 0).
     let n_hist = scene.agents.len();
-    let draw_agents = |ch: usize, step_back: usize, data: &mut [f32]| {
-        if step_back >= n_hist {
-            return;
-        }
-        let mut c = canvas.of(data, ch);
-        for a in scene.agents[n_hist - 1 - step_back] {
-            let corners = box_corners(a.pose, a.length, a.width);
-            c.fill(&to_local(&corners), 1.0);
-        }
-    };
-    draw_agents(1, 0, &mut data);
-    for j in 0..cfg.history_frames {
-        draw_agents(BASE_CHANNELS + j, 5 * (j + 1), &mut data);
-    }
-    if cfg.has_speed_channel() && n_hist > 0 {
-        let mut c = canvas.of(&mut data, BASE_CHANNELS + cfg.history_frames);
-        for a in scene.agents[n_hist - 1] {
-            let v = (a.speed() / cfg.agent_speed_mps).min(1.0) as f32;
-            if v > 0.0 {
-                c.fill(&to_local(&box_corners(a.pose, a.length, a.width)), v);
+    let draw_agents =
+        |ch: usize, step_back: usize, data: &mut [f32], value: &dyn Fn(&ObservedAgent) -> f32| {
+            if step_back >= n_hist {
+                return;
             }
-        }
+            let mut c = canvas.of(data, ch);
+            for a in scene.agents[n_hist - 1 - step_back] {
+                let v = value(a);
+                if v > 0.0 {
+                    c.fill(&to_local(&box_corners(a.pose, a.length, a.width)), v);
+                }
+            }
+        };
+    draw_agents(1, 0, &mut data, &|_| 1.0);
+    for j in 0..cfg.history_frames {
+        draw_agents(BASE_CHANNELS + j, 5 * (j + 1), &mut data, &|_| 1.0);
+    }
+    if cfg.has_speed_channel() {
+        let speed = |a: &ObservedAgent| (a.speed() / cfg.agent_speed_mps).min(1.0) as f32;
+        draw_agents(BASE_CHANNELS + cfg.history_frames, 0, &mut data, &speed);
     }
     // Map.
     {

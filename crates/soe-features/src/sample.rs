@@ -37,7 +37,7 @@ pub struct SampleConfig {
     #[serde(default, skip_serializing_if = "is_zero")]
     pub curve_repeats: usize,
     /// Heading change over the horizon (rad) from which an item counts as a curve.
-    #[serde(default, skip_serializing_if = "is_zero_f64")]
+    #[serde(default, skip_serializing_if = "crate::is_zero_f64")]
     pub curve_min_heading: f64,
     /// Extra copies of every item whose expert comes to a stop (below [`STOPPED_MPS`]) within
     /// the target's horizon, slowing by more than [`Self::brake_min_drop`] from its current
@@ -48,7 +48,7 @@ pub struct SampleConfig {
     #[serde(default, skip_serializing_if = "is_zero")]
     pub brake_repeats: usize,
     /// Speed drop (m/s) to the stop from which an item counts as braking.
-    #[serde(default, skip_serializing_if = "is_zero_f64")]
+    #[serde(default, skip_serializing_if = "crate::is_zero_f64")]
     pub brake_min_drop: f64,
 }
 
@@ -57,10 +57,6 @@ pub const STOPPED_MPS: f64 = 1.0;
 
 fn is_zero(v: &usize) -> bool {
     *v == 0
-}
-
-fn is_zero_f64(v: &f64) -> bool {
-    *v == 0.0
 }
 
 impl Default for SampleConfig {

@@ -38,12 +38,8 @@ pub struct VectorConfig {
     /// 0 keeps whole centrelines (PlanTF on nuPlan's short lanes; the features before v3),
     /// and is what a file or checkpoint without the field means, so that their keys and
     /// meaning stay as they were.
-    #[serde(default, skip_serializing_if = "is_zero")]
+    #[serde(default, skip_serializing_if = "crate::is_zero_f64")]
     pub piece_m: f64,
-}
-
-fn is_zero(v: &f64) -> bool {
-    *v == 0.0
 }
 
 impl Default for VectorConfig {
