@@ -150,17 +150,31 @@ pub fn recovery_target(
     steps: usize,
     recovery_steps: usize,
 ) -> Result<Vec<f32>, FeatureError> {
-    const DT: f64 = 0.1;
-    let mut out = target_from(scenario, k, now, steps)?;
-    let logged = EgoFrame::new(now.pose).pose(scenario.ego[k].pose);
-    let log_v = scenario.ego[k].vx;
+    let out = target_from(scenario, k, now, steps)?;
+    Ok(blend_recovery(out, scenario.ego[k].pose, scenario.ego[k].vx, now, steps, recovery_steps))
+}
+
+/// Time step of the logs and targets, s.
+const DT: f64 = 0.1;
+
+/// [`recovery_target`]'s return onto the path `out` (its `steps` poses after `start`, in the
+/// frame of `now`), which leaves `start` (world frame) at `log_v` along its heading.
+fn blend_recovery(
+    mut out: Vec<f32>,
+    start: soe_scenario::Pose,
+    log_v: f64,
+    now: &EgoState,
+    steps: usize,
+    recovery_steps: usize,
+) -> Vec<f32> {
+    let logged = EgoFrame::new(now.pose).pose(start);
     // Offset of `now` from the log (position, then velocity), in the frame of `now`.
     let e0 = Point::new(-logged.x, -logged.y);
     let de0 = Point::new(now.vx - log_v * logged.heading.cos(), -log_v * logged.heading.sin());
     let untouched =
         [e0.x, e0.y, de0.x, de0.y].iter().all(|d| d.abs() < 1e-9) && logged.heading.abs() < 1e-9;
     if recovery_steps == 0 || untouched {
-        return Ok(out);
+        return out;
     }
     let window = recovery_steps.min(steps);
     let horizon = recovery_steps as f64 * DT;
@@ -203,7 +217,79 @@ pub fn recovery_target(
             out[3 * j + c] = *v as f32;
         }
     }
-    Ok(out)
+    out
+}
+
+/// The target of a state that is ahead of where the logged expert was at the same time
+/// (log index `t`; `k` is the logged pose nearest the state, later than `t`): the expert's path
+/// from `k`, paced by the expert's clock rather than its speed at `k`. The state's lead over the
+/// expert along the path (position and speed) shrinks to zero along a cubic Hermite curve over
+/// `recovery_steps`, as [`recovery_target`]'s lateral offset does, and where that would drive
+/// backwards the target stands until the expert catches up. So a state that has closed on a
+/// stopped lead faster than the expert did learns to brake and wait there, where the expert's
+/// own future from `k` (the lead already pulling away in the log) would learn to drive on
+/// (docs/models.md, 4n). The lateral return is [`recovery_target`]'s.
+pub fn paced_recovery_target(
+    scenario: &Scenario,
+    k: usize,
+    t: usize,
+    now: &EgoState,
+    steps: usize,
+    recovery_steps: usize,
+) -> Result<Vec<f32>, FeatureError> {
+    let log = &scenario.ego;
+    let n = log.len();
+    if k.max(t) + steps >= n {
+        return Err(FeatureError::OutOfRange { index: k.max(t), need: steps, len: n });
+    }
+    // Arc length of the logged path at every index.
+    let mut arc = Vec::with_capacity(n);
+    let mut total = 0.0;
+    for (i, e) in log.iter().enumerate() {
+        if i > 0 {
+            total += (e.pose.point() - log[i - 1].pose.point()).length();
+        }
+        arc.push(total);
+    }
+    let lead = arc[k] - arc[t];
+    let lead_v = now.vx - log[t].vx;
+    let horizon = recovery_steps.max(1) as f64 * DT;
+    let mut s = arc[k];
+    let mut poses = Vec::with_capacity(steps);
+    for i in 1..=steps {
+        let u = (i as f64 * DT / horizon).min(1.0);
+        let (h00, h10) =
+            (2.0 * u * u * u - 3.0 * u * u + 1.0, (u * u * u - 2.0 * u * u + u) * horizon);
+        // Never backwards: the path's arc length only grows.
+        s = f64::max(s, arc[t + i] + lead * h00 + lead_v * h10);
+        poses.push(pose_at_arc(scenario, &arc, s));
+    }
+    let frame = EgoFrame::new(now.pose);
+    let out = poses
+        .iter()
+        .flat_map(|p| {
+            let p = frame.pose(*p);
+            [p.x as f32, p.y as f32, p.heading as f32]
+        })
+        .collect();
+    Ok(blend_recovery(out, log[k].pose, now.vx, now, steps, recovery_steps))
+}
+
+/// The logged path's pose at arc length `s` (`arc`: the arc length at every log index),
+/// interpolated between the two logged poses around it; the last pose past the end.
+fn pose_at_arc(scenario: &Scenario, arc: &[f64], s: f64) -> soe_scenario::Pose {
+    let log = &scenario.ego;
+    let j = arc.partition_point(|&a| a < s);
+    if j == 0 {
+        return log[0].pose;
+    }
+    let Some(b) = log.get(j) else { return log[log.len() - 1].pose };
+    let a = &log[j - 1];
+    let len = arc[j] - arc[j - 1];
+    let f = if len > 1e-9 { (s - arc[j - 1]) / len } else { 0.0 };
+    let p = a.pose.point() + (b.pose.point() - a.pose.point()) * f;
+    let h = a.pose.heading + soe_scenario::angle_diff(b.pose.heading, a.pose.heading) * f;
+    soe_scenario::Pose::new(p.x, p.y, soe_scenario::wrap_angle(h))
 }
 
 /// [`perturb_vehicle`] for a scene cut from a scenario log, whose ego is the vehicle the log
@@ -358,6 +444,73 @@ mod tests {
         let prev = EgoFrame::new(now).pose(scene.ego[n - 2].pose);
         let prev0 = EgoFrame::new(before[n - 1].pose).pose(before[n - 2].pose);
         assert!((prev.x - prev0.x).abs() < 1e-9 && (prev.heading - prev0.heading).abs() < 1e-9);
+    }
+
+    /// The straight road's log re-timed: 8 m/s to index 40, braking at 2 m/s^2 to a stop at
+    /// index 80, standing to index 100, then pulling away at 2 m/s^2.
+    fn stop_and_go_log() -> Scenario {
+        let mut s = builder::straight_road_scenario();
+        let start = s.ego[0].pose;
+        let (mut x, mut v) = (0.0, 8.0);
+        for (i, e) in s.ego.iter_mut().enumerate() {
+            let a = match i {
+                0..40 => 0.0,
+                40..80 => -2.0,
+                80..100 => 0.0,
+                _ => 2.0,
+            };
+            let p = start.transform_point(Point::new(x, 0.0));
+            e.pose = soe_scenario::Pose::new(p.x, p.y, start.heading);
+            (e.vx, e.ax) = (v, a);
+            x += v * DT + 0.5 * a * DT * DT;
+            v = (v + a * DT).max(0.0);
+        }
+        s
+    }
+
+    #[test]
+    fn a_paced_target_brakes_and_waits_for_the_experts_clock() {
+        let s = stop_and_go_log();
+        // At index 60 the expert brakes through 4 m/s, 4 m short of its stop; the state is on
+        // the logged pose 3 m further on (index 70, 1 s later), at the expert's 2 m/s there.
+        let t = 60;
+        let arc = |i: usize| s.ego[i].pose.point().distance(s.ego[0].pose.point());
+        let k = (t..s.ego.len()).find(|&i| arc(i) >= arc(t) + 3.0 - 1e-9).unwrap();
+        assert_eq!(k, 70);
+        let now = s.ego[k];
+        let paced = paced_recovery_target(&s, k, t, &now, 80, 20).unwrap();
+        let plain = recovery_target(&s, k, &now, 80, 20).unwrap();
+        let x = |p: &[f32], j: usize| f64::from(p[3 * j]);
+        // It leaves at the state's speed and never goes backwards; from the end of its window
+        // on it is nowhere behind the expert at the same time, and at the end level with it.
+        assert!((x(&paced, 0) - 0.2).abs() < 0.05, "first step {}", x(&paced, 0));
+        for j in 1..80 {
+            assert!(x(&paced, j) >= x(&paced, j - 1) - 1e-6, "step {j} goes backwards");
+        }
+        let ghost = |j: usize| arc(t + j + 1) - arc(k);
+        for j in 19..80 {
+            assert!(x(&paced, j) >= ghost(j) - 1e-3, "step {j}: {} behind", x(&paced, j));
+        }
+        assert!((x(&paced, 79) - ghost(79)).abs() < 1e-3);
+        // It stands at the stop (within 5 cm of the expert's) until the expert's clock says
+        // go (index 100, 4 s after t), where the pose's own future goes 1 s earlier.
+        let stop = arc(80) - arc(k);
+        for j in 19..39 {
+            assert!(
+                (x(&paced, j) - stop).abs() < 0.05,
+                "step {j}: {} against {stop}",
+                x(&paced, j)
+            );
+        }
+        assert!(x(&plain, 38) > stop + 0.7, "the pose's future {}", x(&plain, 38));
+        // Laterally it is the plain recovery's path: 1 m off, back on the lane by 2 s.
+        let mut off = now;
+        let g = off.pose.transform_point(Point::new(0.0, -1.0));
+        off.pose = soe_scenario::Pose::new(g.x, g.y, off.pose.heading);
+        let paced = paced_recovery_target(&s, k, t, &off, 80, 20).unwrap();
+        assert!((f64::from(paced[3 * 19 + 1]) - 1.0).abs() < 1e-3, "{}", paced[3 * 19 + 1]);
+        // Out of the log's range is an error, not a panic.
+        assert!(paced_recovery_target(&s, s.ego.len() - 10, t, &now, 80, 20).is_err());
     }
 
     #[test]

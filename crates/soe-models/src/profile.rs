@@ -44,6 +44,18 @@ pub struct DaggerConfig {
     /// key) when it is the log, so runs made before the field existed keep their folders.
     #[serde(default, skip_serializing_if = "DaggerTeacher::is_log")]
     pub teacher: DaggerTeacher,
+    /// When positive, the log teacher labels a state that is more than this far (m, along the
+    /// path) ahead of where the expert was at the same time in the scene the learner saw then,
+    /// with the expert's path paced by the expert's clock
+    /// (`soe_features::sample::paced_recovery_target`): it brakes and waits where the expert's
+    /// future from the nearest pose, in that pose's later scene, would drive on. 0: off (left
+    /// out of the file and of the key).
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub overshoot_m: f64,
+}
+
+fn is_zero(v: &f64) -> bool {
+    *v == 0.0
 }
 
 /// The teacher of closed-loop data aggregation.
@@ -85,6 +97,7 @@ impl Default for DaggerConfig {
             max_heading: 0.8,
             recovery_steps: 20,
             teacher: DaggerTeacher::Log,
+            overshoot_m: 0.0,
         }
     }
 }

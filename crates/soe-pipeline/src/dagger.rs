@@ -51,7 +51,9 @@ const SEARCH: usize = 40;
 /// labelled by it: the nearest logged pose within [`SEARCH`] steps that has a full future of
 /// `future` steps, at most `d.max_offset` away and `d.max_heading` turned, and not beside the
 /// ego (more than 1.5 m along the path: the ego is past the part of the log that has a
-/// future, or behind its start).
+/// future, or behind its start). With `d.overshoot_m`, a state that far ahead of the expert at
+/// the same time is labelled in that time's scene by the expert's path on its clock
+/// (`paced_recovery_target`) instead.
 pub(crate) fn visited_states(
     scenario: &Scenario,
     log: &SimLog,
@@ -81,16 +83,44 @@ pub(crate) fn visited_states(
         let logged = scenario.ego[k].pose;
         let local = soe_features::EgoFrame::new(logged).point(p);
         let turned = angle_diff(step.ego.pose.heading, logged.heading).abs();
-        if local.length() <= d.max_offset && turned <= d.max_heading && local.x.abs() <= 1.5 {
-            out.push(VisitedState {
+        if local.length() > d.max_offset || turned > d.max_heading || local.x.abs() > 1.5 {
+            continue;
+        }
+        let paced = (d.overshoot_m > 0.0 && k > t && ahead_of_log(scenario, t, k) > d.overshoot_m)
+            .then(|| {
+                soe_features::sample::paced_recovery_target(
+                    scenario,
+                    k,
+                    t,
+                    &step.ego,
+                    future,
+                    d.recovery_steps,
+                )
+                .ok()
+            })
+            .flatten();
+        out.push(match paced {
+            // In the scene of the simulated time, as a teacher's plan.
+            Some(target) => VisitedState {
+                scenario_id: scenario.id.clone(),
+                log_index: t,
+                ego: step.ego,
+                target: Some(target),
+            },
+            None => VisitedState {
                 scenario_id: scenario.id.clone(),
                 log_index: k,
                 ego: step.ego,
                 target: None,
-            });
-        }
+            },
+        });
     }
     out
+}
+
+/// How far the logged path runs from index `t` to index `k` (m).
+fn ahead_of_log(scenario: &Scenario, t: usize, k: usize) -> f64 {
+    scenario.ego[t..=k].windows(2).map(|w| (w[1].pose.point() - w[0].pose.point()).length()).sum()
 }
 
 /// Every `every`-th state of `log` (while the scene has a log index) labelled by `teacher`
@@ -289,7 +319,7 @@ fn dagger_dir(run: &Path, d: &DaggerConfig, start: &Checkpoint) -> Result<PathBu
         crate::cache::EVAL_VERSION
     );
     // A teacher's labels are stored, not recomputed: its code's version is part of the key.
-    if !d.teacher.is_log() {
+    if !d.teacher.is_log() || d.overshoot_m > 0.0 {
         text.push_str(&format!("\nteacher labels v{TEACHER_LABELS_VERSION}"));
     }
     Ok(run.join(format!("dagger-{}", &crate::cache::key_of(text.as_bytes())[..12])))
@@ -425,6 +455,46 @@ mod tests {
             steps,
             failure: None,
         }
+    }
+
+    #[test]
+    fn states_ahead_of_the_experts_clock_are_paced_in_their_own_scene() {
+        let s = builder::straight_road_scenario();
+        // The ego runs 1 s (8 m) ahead of the expert, on its path.
+        let mut log = drifting_log(&s, |_| 0.0);
+        for st in &mut log.steps {
+            st.ego = s.ego[(s.t0_index + st.iteration + 10).min(s.ego.len() - 1)];
+        }
+        let plain = DaggerConfig { every: 5, ..DaggerConfig::default() };
+        let paced = DaggerConfig { overshoot_m: 4.0, ..plain.clone() };
+        let (a, b) =
+            (visited_states(&s, &log, &plain, 20, 80), visited_states(&s, &log, &paced, 20, 80));
+        assert!(!a.is_empty());
+        assert_eq!(a.len(), b.len());
+        for (a, b) in a.iter().zip(&b) {
+            let t = s.t0_index + log.steps.iter().find(|st| st.ego == a.ego).unwrap().iteration;
+            if t + 10 + 80 >= s.ego.len() {
+                continue; // the nearest pose with a full future is the last one, not t + 10
+            }
+            // Without pacing: the nearest pose's scene and future; with it, the simulated
+            // time's scene and a plan that, at the expert's constant 8 m/s, keeps its 8 m lead
+            // (the lead shrinks to 0 over 2 s, so it covers 8 m less in 8 s than the pose's).
+            assert_eq!((a.log_index, a.target.is_none()), (t + 10, true));
+            assert_eq!(b.log_index, t);
+            let target = b.target.as_ref().unwrap();
+            let end = f64::from(target[3 * 79]);
+            assert!((end - (64.0 - 8.0)).abs() < 0.05, "at {t}: {end}");
+        }
+        // On the expert's clock, nothing changes.
+        let behind = drifting_log(&s, |_| 0.0);
+        assert_eq!(
+            visited_states(&s, &behind, &paced, 20, 80),
+            visited_states(&s, &behind, &plain, 20, 80)
+        );
+        // The setting is part of the folder's key only when on.
+        let ck = Checkpoint { dir: "x".into(), name: "x".into(), model_key: "m".into() };
+        let base = dagger_dir(Path::new("r"), &plain, &ck).unwrap();
+        assert_ne!(base, dagger_dir(Path::new("r"), &paced, &ck).unwrap());
     }
 
     #[test]
