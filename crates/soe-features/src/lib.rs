@@ -20,8 +20,8 @@ pub use scene::SceneView;
 pub use vector::{VectorConfig, VectorFeatures, build_vector, build_vector_for};
 
 /// serde's `skip_serializing_if` for the optional f64 settings that are off at 0: left out of
-/// the file, and so of the training folder's key, while off.
-pub(crate) fn is_zero_f64(v: &f64) -> bool {
+/// the file, and so of the training folder's key, while off (here and in soe-models' profiles).
+pub fn is_zero_f64(v: &f64) -> bool {
     *v == 0.0
 }
 

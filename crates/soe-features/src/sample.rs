@@ -157,6 +157,32 @@ pub fn recovery_target(
 /// Time step of the logs and targets, s.
 const DT: f64 = 0.1;
 
+/// The cubic Hermite weights (h00, h10 * horizon) at path index `i` (time `i * DT`; index 0 is
+/// now) of a return over `horizon` seconds: an offset times h00 plus its rate times h10 goes
+/// from the offset, at that rate, to zero at the end, and stays zero after it.
+fn hermite_weights(i: usize, horizon: f64) -> (f64, f64) {
+    let t = (i as f64 * DT / horizon).min(1.0);
+    (2.0 * t * t * t - 3.0 * t * t + 1.0, (t * t * t - 2.0 * t * t + t) * horizon)
+}
+
+/// Arc length of the logged ego path at every log index, from 0 at the first.
+pub fn arc_lengths(scenario: &Scenario) -> Vec<f64> {
+    let mut total = 0.0;
+    let mut prev: Option<Point> = None;
+    scenario
+        .ego
+        .iter()
+        .map(|e| {
+            let p = e.pose.point();
+            if let Some(q) = prev {
+                total += (p - q).length();
+            }
+            prev = Some(p);
+            total
+        })
+        .collect()
+}
+
 /// [`recovery_target`]'s return onto the path `out` (its `steps` poses after `start`, in the
 /// frame of `now`), which leaves `start` (world frame) at `log_v` along its heading.
 fn blend_recovery(
@@ -178,12 +204,8 @@ fn blend_recovery(
     }
     let window = recovery_steps.min(steps);
     let horizon = recovery_steps as f64 * DT;
-    // The Hermite weights at path index i (time i * DT; index 0 is now): h00 also blends the
-    // heading offset where the speed is too low to have a tangent.
-    let weights = |i: usize| -> (f64, f64) {
-        let t = (i as f64 * DT / horizon).min(1.0);
-        (2.0 * t * t * t - 3.0 * t * t + 1.0, (t * t * t - 2.0 * t * t + t) * horizon)
-    };
+    // h00 also blends the heading offset where the speed is too low to have a tangent.
+    let weights = |i: usize| hermite_weights(i, horizon);
     let log_xy = |i: usize| -> Point {
         if i == 0 {
             Point::new(logged.x, logged.y)
@@ -242,24 +264,14 @@ pub fn paced_recovery_target(
     if k.max(t) + steps >= n {
         return Err(FeatureError::OutOfRange { index: k.max(t), need: steps, len: n });
     }
-    // Arc length of the logged path at every index.
-    let mut arc = Vec::with_capacity(n);
-    let mut total = 0.0;
-    for (i, e) in log.iter().enumerate() {
-        if i > 0 {
-            total += (e.pose.point() - log[i - 1].pose.point()).length();
-        }
-        arc.push(total);
-    }
+    let arc = arc_lengths(scenario);
     let lead = arc[k] - arc[t];
     let lead_v = now.vx - log[t].vx;
     let horizon = recovery_steps.max(1) as f64 * DT;
     let mut s = arc[k];
     let mut poses = Vec::with_capacity(steps);
     for i in 1..=steps {
-        let u = (i as f64 * DT / horizon).min(1.0);
-        let (h00, h10) =
-            (2.0 * u * u * u - 3.0 * u * u + 1.0, (u * u * u - 2.0 * u * u + u) * horizon);
+        let (h00, h10) = hermite_weights(i, horizon);
         // Never backwards: the path's arc length only grows.
         s = f64::max(s, arc[t + i] + lead * h00 + lead_v * h10);
         poses.push(pose_at_arc(scenario, &arc, s));

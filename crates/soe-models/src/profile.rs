@@ -50,12 +50,8 @@ pub struct DaggerConfig {
     /// (`soe_features::sample::paced_recovery_target`): it brakes and waits where the expert's
     /// future from the nearest pose, in that pose's later scene, would drive on. 0: off (left
     /// out of the file and of the key).
-    #[serde(default, skip_serializing_if = "is_zero")]
+    #[serde(default, skip_serializing_if = "soe_features::is_zero_f64")]
     pub overshoot_m: f64,
-}
-
-fn is_zero(v: &f64) -> bool {
-    *v == 0.0
 }
 
 /// The teacher of closed-loop data aggregation.

@@ -17,6 +17,7 @@ use crate::error::{Context, Result};
 use crate::stages::{Ctx, TrainedRun, in_parallel};
 use serde::{Deserialize, Serialize};
 use soe_eval::{EvalConfig, ScenarioSet};
+use soe_features::sample::{arc_lengths, paced_recovery_target};
 use soe_models::data::{LogData, VisitedState};
 use soe_models::{DaggerConfig, DaggerTeacher, PlannerKind, TrainConfig};
 use soe_scenario::geometry::angle_diff;
@@ -66,6 +67,8 @@ pub(crate) fn visited_states(
         return Vec::new();
     };
     let mut out = Vec::new();
+    // How far along its path the expert has driven at each log index, when pacing is on.
+    let arc = (d.overshoot_m > 0.0).then(|| arc_lengths(scenario));
     for step in log.steps.iter().filter(|s| s.iteration % d.every.max(1) == 0) {
         let t = scenario.t0_index + step.iteration;
         let (a, b) = (t.saturating_sub(SEARCH).max(lo), (t + SEARCH).min(hi));
@@ -86,41 +89,25 @@ pub(crate) fn visited_states(
         if local.length() > d.max_offset || turned > d.max_heading || local.x.abs() > 1.5 {
             continue;
         }
-        let paced = (d.overshoot_m > 0.0 && k > t && ahead_of_log(scenario, t, k) > d.overshoot_m)
-            .then(|| {
-                soe_features::sample::paced_recovery_target(
-                    scenario,
-                    k,
-                    t,
-                    &step.ego,
-                    future,
-                    d.recovery_steps,
-                )
-                .ok()
-            })
-            .flatten();
-        out.push(match paced {
-            // In the scene of the simulated time, as a teacher's plan.
-            Some(target) => VisitedState {
-                scenario_id: scenario.id.clone(),
-                log_index: t,
-                ego: step.ego,
-                target: Some(target),
-            },
-            None => VisitedState {
-                scenario_id: scenario.id.clone(),
-                log_index: k,
-                ego: step.ego,
-                target: None,
-            },
+        let paced = match &arc {
+            Some(arc) if k > t && arc[k] - arc[t] > d.overshoot_m => {
+                paced_recovery_target(scenario, k, t, &step.ego, future, d.recovery_steps).ok()
+            }
+            _ => None,
+        };
+        // A paced state is shown the scene of the simulated time, as a teacher's plan.
+        let (log_index, target) = match paced {
+            Some(plan) => (t, Some(plan)),
+            None => (k, None),
+        };
+        out.push(VisitedState {
+            scenario_id: scenario.id.clone(),
+            log_index,
+            ego: step.ego,
+            target,
         });
     }
     out
-}
-
-/// How far the logged path runs from index `t` to index `k` (m).
-fn ahead_of_log(scenario: &Scenario, t: usize, k: usize) -> f64 {
-    scenario.ego[t..=k].windows(2).map(|w| (w[1].pose.point() - w[0].pose.point()).length()).sum()
 }
 
 /// Every `every`-th state of `log` (while the scene has a log index) labelled by `teacher`
