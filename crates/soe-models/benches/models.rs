@@ -120,6 +120,7 @@ fn bench(c: &mut Criterion) {
                                 agent_target,
                                 agent_mask,
                                 None,
+                                None,
                             );
                             let grads = GradientsParams::from_grads(l.total.backward(), &model);
                             model = optim.step(1e-4, model.clone(), grads);

@@ -12,6 +12,24 @@ pub fn raster_loss(pred: Tensor<3>, target: Tensor<3>) -> Tensor<1> {
     SmoothL1LossConfig::new().init().forward_with_reduction(pred, target, Reduction::Mean)
 }
 
+/// Weights `[1, S, 1]` of a plan's steps (`step_s` apart, the first at `step_s`) that decay
+/// as `exp(-t / decay_s)`, scaled to a mean of 1 so that the loss keeps its size.
+pub fn horizon_weights(steps: usize, step_s: f64, decay_s: f64, device: &Device) -> Tensor<3> {
+    let w: Vec<f32> =
+        (1..=steps).map(|i| (-(i as f64) * step_s / decay_s.max(1e-9)).exp() as f32).collect();
+    let mean = w.iter().sum::<f32>() / steps.max(1) as f32;
+    let w: Vec<f32> = w.into_iter().map(|x| x / mean.max(f32::MIN_POSITIVE)).collect();
+    Tensor::<1>::from_floats(w.as_slice(), device).reshape([1, steps, 1])
+}
+
+/// Smooth L1 (beta 1) between `pred` and `target` (`[B, S, C]`), each step weighted by
+/// `weights` (`[1, S, 1]`), mean over all elements: [`raster_loss`] when the weights are 1.
+pub fn weighted_smooth_l1(pred: Tensor<3>, target: Tensor<3>, weights: Tensor<3>) -> Tensor<1> {
+    let abs = (pred - target).abs();
+    let sl1 = abs.clone().clamp_max(1.0).square() * 0.5 + (abs - 1.0).clamp_min(0.0);
+    (sl1 * weights).mean()
+}
+
 /// Per-step speed (m/s) and yaw rate (units of `kinematic::YAW_RATE_SCALE`) of poses
 /// `[B, S, 4]` (x, y, cos, sin) that are `step_s` apart, starting from the ego at the origin,
 /// heading 0: `[B, S, 2]`. The yaw rate is the sine of each step's heading change over the
@@ -66,13 +84,15 @@ pub struct PlanTfLoss {
 
 /// `target [B, steps, 4]` (x, y, cos, sin); `agent_target [B, A-1, steps, 2]` with
 /// `agent_mask [B, A-1, steps, 1]` (1.0 where observed). `rates` is `(weight, step_s)` of
-/// [`rate_loss`] on the best mode, added to `reg`.
+/// [`rate_loss`] on the best mode, added to `reg`; `decay` is `(step_s, decay_s)` of
+/// [`horizon_weights`] on `reg`'s pose term.
 pub fn plantf_loss(
     out: PlanTfOutput,
     target: Tensor<3>,
     agent_target: Tensor<4>,
     agent_mask: Tensor<4>,
     rates: Option<(f64, f64)>,
+    decay: Option<(f64, f64)>,
 ) -> PlanTfLoss {
     let device = target.device();
     let [b, k, steps, _] = out.trajectories.dims();
@@ -82,11 +102,18 @@ pub fn plantf_loss(
     let best = dist.argmin(1).reshape([b]);
     let idx = best.clone().reshape([b, 1, 1, 1]).repeat_dim(2, steps).repeat_dim(3, 4);
     let chosen = out.trajectories.gather(1, idx).reshape([b, steps, 4]);
-    let mut reg = SmoothL1LossConfig::new().init().forward_with_reduction(
-        chosen.clone(),
-        target.clone(),
-        Reduction::Mean,
-    );
+    let mut reg = match decay {
+        Some((step_s, decay_s)) => weighted_smooth_l1(
+            chosen.clone(),
+            target.clone(),
+            horizon_weights(steps, step_s, decay_s, &device),
+        ),
+        None => SmoothL1LossConfig::new().init().forward_with_reduction(
+            chosen.clone(),
+            target.clone(),
+            Reduction::Mean,
+        ),
+    };
     if let Some((weight, step_s)) = rates {
         reg = reg + rate_loss(chosen, target, step_s) * weight;
     }
@@ -150,5 +177,26 @@ mod tests {
         assert!((one.into_scalar::<f32>() - 0.0625).abs() < 1e-3, "a one-step plan");
         let empty = Tensor::<3>::zeros([1, 0, 4], &Device::default());
         assert_eq!(rate_loss(empty.clone(), empty, 0.1).into_scalar::<f32>(), 0.0);
+    }
+
+    #[test]
+    fn horizon_weights_decay_with_mean_one_and_flat_weights_give_the_plain_loss() {
+        let device = Device::default();
+        let w = values(horizon_weights(16, 0.5, 3.0, &device));
+        assert_eq!(w.len(), 16);
+        assert!((w.iter().sum::<f32>() / 16.0 - 1.0).abs() < 1e-5, "{w:?}");
+        assert!(w.windows(2).all(|p| p[1] < p[0]), "{w:?}");
+        assert!((w[0] / w[15] - (7.5f32 / 3.0).exp()).abs() < 1e-2, "{w:?}");
+        // Errors on both sides of smooth L1's knee.
+        let t = |v: Vec<f32>| Tensor::<3>::from_data(TensorData::new(v, [1, 2, 2]), &device);
+        let (pred, target) = (t(vec![0.3, -2.0, 1.5, 0.0]), t(vec![0.0, 0.5, 0.0, 0.2]));
+        let flat = Tensor::<3>::ones([1, 2, 1], &device);
+        let a = weighted_smooth_l1(pred.clone(), target.clone(), flat).into_scalar::<f32>();
+        let b = raster_loss(pred.clone(), target.clone()).into_scalar::<f32>();
+        assert!((a - b).abs() < 1e-6, "{a} against {b}");
+        // All the weight on the second step: the loss is that step's alone, doubled.
+        let second = Tensor::<3>::from_data(TensorData::new(vec![0.0f32, 2.0], [1, 2, 1]), &device);
+        let c = weighted_smooth_l1(pred, target, second).into_scalar::<f32>();
+        assert!((c - (1.0 + 0.02) / 2.0).abs() < 1e-6, "{c}");
     }
 }

@@ -83,6 +83,13 @@ pub struct LossConfig {
     /// (docs/models.md, 4h and 4j). 0 turns it off.
     #[serde(default)]
     pub rates: f64,
+    /// Time constant (s) of an exponential decay of the pose loss's weight over the plan's
+    /// horizon (the weights' mean is 1). A kinematic head integrates its controls, so an
+    /// early control's gradient sums the errors of every later pose and the far, uncertain
+    /// poses (when a stopped lead drives off) outvote the near ones the tracker follows. 0:
+    /// every step weighs the same (left out of the serialised settings).
+    #[serde(default, skip_serializing_if = "soe_features::is_zero_f64")]
+    pub decay_s: f64,
 }
 
 impl LossConfig {

@@ -212,7 +212,7 @@ pub fn measure(opts: &PerfOptions) -> Vec<PerfRow> {
                 let am = (g.f([b, n, steps, 1], &dev).sign() + 1.0) * 0.5;
                 let t = timed(opts.warmup.min(2), opts.iters_train, || {
                     let out = model.forward(x.clone());
-                    let l = plantf_loss(out, y.clone(), at.clone(), am.clone(), None);
+                    let l = plantf_loss(out, y.clone(), at.clone(), am.clone(), None, None);
                     let mut grads = GradientsParams::from_grads(l.total.backward(), &model);
                     clip_global_norm(&mut grads, &model, cfg.optim.clip_norm);
                     model = optim.step(1e-4, model.clone(), grads);

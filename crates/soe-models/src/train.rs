@@ -5,7 +5,7 @@
 
 use crate::data::{Batch, LogData, make_batch, mix};
 use crate::kinematic::with_cos_sin;
-use crate::loss::{plantf_loss, raster_loss, rate_loss};
+use crate::loss::{horizon_weights, plantf_loss, raster_loss, rate_loss, weighted_smooth_l1};
 use crate::optim::{clip_global_norm, optimizer, scheduler};
 use crate::{ModelError, PlanTf, RasterCnn};
 // Moved down to break the checkpoint/train/planner cycle; re-exported so paths stay.
@@ -38,15 +38,28 @@ fn rate_term(cfg: &TrainConfig) -> Option<(f64, f64)> {
     (cfg.loss.rates != 0.0).then(|| (cfg.loss.rates, cfg.output_step_s(cfg.planner)))
 }
 
+/// `(step_s, decay_s)` of the pose loss's horizon decay, when it is on.
+fn decay_term(cfg: &TrainConfig) -> Option<(f64, f64)> {
+    (cfg.loss.decay_s > 0.0).then(|| (cfg.output_step_s(cfg.planner), cfg.loss.decay_s))
+}
+
 fn loss_of_raster(
     model: &RasterCnn,
     b: Batch,
     rates: Option<(f64, f64)>,
+    decay: Option<(f64, f64)>,
 ) -> (Tensor<1>, Tensor<3>, Tensor<3>) {
     match b {
         Batch::Raster { raster, ego, target } => {
             let pred = model.forward(raster, ego);
-            let mut loss = raster_loss(pred.clone(), target.clone());
+            let mut loss = match decay {
+                Some((step_s, decay_s)) => {
+                    let [_, steps, _] = pred.dims();
+                    let w = horizon_weights(steps, step_s, decay_s, &pred.device());
+                    weighted_smooth_l1(pred.clone(), target.clone(), w)
+                }
+                None => raster_loss(pred.clone(), target.clone()),
+            };
             if let Some((weight, step_s)) = rates {
                 let (p, t) = (with_cos_sin(pred.clone()), with_cos_sin(target.clone()));
                 loss = loss + rate_loss(p, t, step_s) * weight;
@@ -63,12 +76,13 @@ fn loss_of_plantf(
     model: &PlanTf,
     b: Batch,
     rates: Option<(f64, f64)>,
+    decay: Option<(f64, f64)>,
 ) -> (Tensor<1>, Tensor<3>, Tensor<3>) {
     match b {
         Batch::PlanTf { input, target, agent_target, agent_mask } => {
             let out = model.forward(*input);
             let best = crate::planner::most_likely(&out);
-            let l = plantf_loss(out, target.clone(), agent_target, agent_mask, rates);
+            let l = plantf_loss(out, target.clone(), agent_target, agent_mask, rates, decay);
             (l.total, best, target)
         }
         Batch::Raster { target, .. } => {
@@ -177,7 +191,7 @@ pub fn train_from(
     std::fs::create_dir_all(run)
         .map_err(|e| ModelError::Checkpoint { path: run.to_path_buf(), reason: e.to_string() })?;
     let dev = crate::cpu_device().autodiff();
-    let rates = rate_term(cfg);
+    let (rates, decay) = (rate_term(cfg), decay_term(cfg));
     match cfg.planner {
         PlannerKind::Raster => run_epochs(
             cfg,
@@ -186,7 +200,7 @@ pub fn train_from(
             run,
             start,
             &dev,
-            |m: &RasterCnn, b| loss_of_raster(m, b, rates),
+            |m: &RasterCnn, b| loss_of_raster(m, b, rates, decay),
             |c, d| deterministic_ids(c.raster_cnn.init(d), c.seed),
             &mut on_epoch,
         ),
@@ -197,7 +211,7 @@ pub fn train_from(
             run,
             start,
             &dev,
-            |m: &PlanTf, b| loss_of_plantf(m, b, rates),
+            |m: &PlanTf, b| loss_of_plantf(m, b, rates, decay),
             |c, d| deterministic_ids(c.plantf.init(d), c.seed),
             &mut on_epoch,
         ),
