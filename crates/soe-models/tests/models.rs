@@ -106,14 +106,26 @@ fn plantf_shapes_and_overfit() {
     let at = Tensor::<4>::zeros([2, 4, 20, 2], &device);
     let am = Tensor::<4>::ones([2, 4, 20, 1], &device);
     let mut optim = optimizer(&model, &OptimConfig::default());
-    let first =
-        plantf_loss(model.forward(input.clone()), target.clone(), at.clone(), am.clone(), None, None)
-            .reg
-            .into_scalar::<f32>();
+    let first = plantf_loss(
+        model.forward(input.clone()),
+        target.clone(),
+        at.clone(),
+        am.clone(),
+        None,
+        None,
+    )
+    .reg
+    .into_scalar::<f32>();
     let mut last = first;
     for _ in 0..40 {
-        let l =
-            plantf_loss(model.forward(input.clone()), target.clone(), at.clone(), am.clone(), None, None);
+        let l = plantf_loss(
+            model.forward(input.clone()),
+            target.clone(),
+            at.clone(),
+            am.clone(),
+            None,
+            None,
+        );
         last = l.reg.clone().into_scalar::<f32>();
         let grads = GradientsParams::from_grads(l.total.backward(), &model);
         model = optim.step(3e-3, model, grads);
