@@ -9,7 +9,7 @@ use soe_features::{RasterConfig, VectorConfig, build_raster, build_vector};
 use soe_models::batch::{raster_batch, vector_batch};
 use soe_models::loss::{plantf_loss, raster_loss};
 use soe_models::optim::{OptimConfig, clip_global_norm, optimizer};
-use soe_models::{PlanTfConfig, RasterCnnConfig};
+use soe_models::{PlanTf, PlanTfConfig, RasterCnnConfig};
 use soe_scenario::{MapIndex, builder};
 
 #[test]
@@ -106,26 +106,20 @@ fn plantf_shapes_and_overfit() {
     let at = Tensor::<4>::zeros([2, 4, 20, 2], &device);
     let am = Tensor::<4>::ones([2, 4, 20, 1], &device);
     let mut optim = optimizer(&model, &OptimConfig::default());
-    let first = plantf_loss(
-        model.forward(input.clone()),
-        target.clone(),
-        at.clone(),
-        am.clone(),
-        None,
-        None,
-    )
-    .reg
-    .into_scalar::<f32>();
-    let mut last = first;
-    for _ in 0..40 {
-        let l = plantf_loss(
+    let loss = |model: &PlanTf| {
+        plantf_loss(
             model.forward(input.clone()),
             target.clone(),
             at.clone(),
             am.clone(),
             None,
             None,
-        );
+        )
+    };
+    let first = loss(&model).reg.into_scalar::<f32>();
+    let mut last = first;
+    for _ in 0..40 {
+        let l = loss(&model);
         last = l.reg.clone().into_scalar::<f32>();
         let grads = GradientsParams::from_grads(l.total.backward(), &model);
         model = optim.step(3e-3, model, grads);
