@@ -250,9 +250,11 @@ fn blend_recovery(
 /// backwards the target stands until the expert catches up. So a state that has closed on a
 /// stopped lead faster than the expert did learns to brake and wait there, where the expert's
 /// own future from `k` (the lead already pulling away in the log) would learn to drive on
-/// (docs/models.md, 4n). The lateral return is [`recovery_target`]'s.
+/// (docs/models.md, 4n). The lateral return is [`recovery_target`]'s. `arc` is the
+/// scenario's [`arc_lengths`], computed once by a caller that labels many states of it.
 pub fn paced_recovery_target(
     scenario: &Scenario,
+    arc: &[f64],
     k: usize,
     t: usize,
     now: &EgoState,
@@ -260,11 +262,11 @@ pub fn paced_recovery_target(
     recovery_steps: usize,
 ) -> Result<Vec<f32>, FeatureError> {
     let log = &scenario.ego;
-    let n = log.len();
-    if k.max(t) + steps >= n {
+    // An `arc` of another log counts as out of range rather than indexing past either.
+    let n = log.len().min(arc.len());
+    if arc.len() != log.len() || k.max(t) + steps >= n {
         return Err(FeatureError::OutOfRange { index: k.max(t), need: steps, len: n });
     }
-    let arc = arc_lengths(scenario);
     let lead = arc[k] - arc[t];
     let lead_v = now.vx - log[t].vx;
     let horizon = recovery_steps.max(1) as f64 * DT;
@@ -274,7 +276,7 @@ pub fn paced_recovery_target(
         let (h00, h10) = hermite_weights(i, horizon);
         // Never backwards: the path's arc length only grows.
         s = f64::max(s, arc[t + i] + lead * h00 + lead_v * h10);
-        poses.push(pose_at_arc(scenario, &arc, s));
+        poses.push(pose_at_arc(scenario, arc, s));
     }
     let frame = EgoFrame::new(now.pose);
     let out = poses
@@ -490,7 +492,7 @@ mod tests {
         let k = (t..s.ego.len()).find(|&i| arc(i) >= arc(t) + 3.0 - 1e-9).unwrap();
         assert_eq!(k, 70);
         let now = s.ego[k];
-        let paced = paced_recovery_target(&s, k, t, &now, 80, 20).unwrap();
+        let paced = paced_recovery_target(&s, &arc_lengths(&s), k, t, &now, 80, 20).unwrap();
         let plain = recovery_target(&s, k, &now, 80, 20).unwrap();
         let x = |p: &[f32], j: usize| f64::from(p[3 * j]);
         // It leaves at the state's speed and never goes backwards; from the end of its window
@@ -519,10 +521,15 @@ mod tests {
         let mut off = now;
         let g = off.pose.transform_point(Point::new(0.0, -1.0));
         off.pose = soe_scenario::Pose::new(g.x, g.y, off.pose.heading);
-        let paced = paced_recovery_target(&s, k, t, &off, 80, 20).unwrap();
+        let paced = paced_recovery_target(&s, &arc_lengths(&s), k, t, &off, 80, 20).unwrap();
         assert!((f64::from(paced[3 * 19 + 1]) - 1.0).abs() < 1e-3, "{}", paced[3 * 19 + 1]);
         // Out of the log's range is an error, not a panic.
-        assert!(paced_recovery_target(&s, s.ego.len() - 10, t, &now, 80, 20).is_err());
+        assert!(
+            paced_recovery_target(&s, &arc_lengths(&s), s.ego.len() - 10, t, &now, 80, 20).is_err()
+        );
+        // So are the arc lengths of a shorter log.
+        let short = arc_lengths(&s)[..s.ego.len() - 1].to_vec();
+        assert!(paced_recovery_target(&s, &short, k, t, &now, 80, 20).is_err());
     }
 
     #[test]

@@ -22,12 +22,29 @@ pub fn horizon_weights(steps: usize, step_s: f64, decay_s: f64, device: &Device)
     Tensor::<1>::from_floats(w.as_slice(), device).reshape([1, steps, 1])
 }
 
+/// Smooth L1 (beta 1) of each element of a difference, unreduced.
+fn smooth_l1_terms<const D: usize>(diff: Tensor<D>) -> Tensor<D> {
+    let abs = diff.abs();
+    abs.clone().clamp_max(1.0).square() * 0.5 + (abs - 1.0).clamp_min(0.0)
+}
+
 /// Smooth L1 (beta 1) between `pred` and `target` (`[B, S, C]`), each step weighted by
 /// `weights` (`[1, S, 1]`), mean over all elements: [`raster_loss`] when the weights are 1.
 pub fn weighted_smooth_l1(pred: Tensor<3>, target: Tensor<3>, weights: Tensor<3>) -> Tensor<1> {
-    let abs = (pred - target).abs();
-    let sl1 = abs.clone().clamp_max(1.0).square() * 0.5 + (abs - 1.0).clamp_min(0.0);
-    (sl1 * weights).mean()
+    (smooth_l1_terms(pred - target) * weights).mean()
+}
+
+/// The pose term of both planners' losses (`[B, S, C]`): [`raster_loss`], or with `decay`
+/// (`(step_s, decay_s)`) each step weighted by [`horizon_weights`].
+pub fn pose_loss(pred: Tensor<3>, target: Tensor<3>, decay: Option<(f64, f64)>) -> Tensor<1> {
+    match decay {
+        Some((step_s, decay_s)) => {
+            let [_, steps, _] = pred.dims();
+            let w = horizon_weights(steps, step_s, decay_s, &pred.device());
+            weighted_smooth_l1(pred, target, w)
+        }
+        None => raster_loss(pred, target),
+    }
 }
 
 /// Per-step speed (m/s) and yaw rate (units of `kinematic::YAW_RATE_SCALE`) of poses
@@ -102,27 +119,14 @@ pub fn plantf_loss(
     let best = dist.argmin(1).reshape([b]);
     let idx = best.clone().reshape([b, 1, 1, 1]).repeat_dim(2, steps).repeat_dim(3, 4);
     let chosen = out.trajectories.gather(1, idx).reshape([b, steps, 4]);
-    let mut reg = match decay {
-        Some((step_s, decay_s)) => weighted_smooth_l1(
-            chosen.clone(),
-            target.clone(),
-            horizon_weights(steps, step_s, decay_s, &device),
-        ),
-        None => SmoothL1LossConfig::new().init().forward_with_reduction(
-            chosen.clone(),
-            target.clone(),
-            Reduction::Mean,
-        ),
-    };
+    let mut reg = pose_loss(chosen.clone(), target.clone(), decay);
     if let Some((weight, step_s)) = rates {
         reg = reg + rate_loss(chosen, target, step_s) * weight;
     }
     let cls = CrossEntropyLossConfig::new().init(&device).forward(out.logits, best);
     let n_obs = agent_mask.clone().sum().clamp_min(1.0);
     let diff = (out.predictions - agent_target) * agent_mask;
-    let abs = diff.abs();
-    let sl1 = abs.clone().clamp_max(1.0).square() * 0.5 + (abs - 1.0).clamp_min(0.0);
-    let pred = sl1.sum() / (n_obs * 2.0);
+    let pred = smooth_l1_terms(diff).sum() / (n_obs * 2.0);
     PlanTfLoss { total: reg.clone() + cls.clone() + pred.clone(), reg, cls, pred }
 }
 

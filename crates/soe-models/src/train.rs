@@ -5,7 +5,7 @@
 
 use crate::data::{Batch, LogData, make_batch, mix};
 use crate::kinematic::with_cos_sin;
-use crate::loss::{horizon_weights, plantf_loss, raster_loss, rate_loss, weighted_smooth_l1};
+use crate::loss::{plantf_loss, pose_loss, rate_loss};
 use crate::optim::{clip_global_norm, optimizer, scheduler};
 use crate::{ModelError, PlanTf, RasterCnn};
 // Moved down to break the checkpoint/train/planner cycle; re-exported so paths stay.
@@ -52,14 +52,7 @@ fn loss_of_raster(
     match b {
         Batch::Raster { raster, ego, target } => {
             let pred = model.forward(raster, ego);
-            let mut loss = match decay {
-                Some((step_s, decay_s)) => {
-                    let [_, steps, _] = pred.dims();
-                    let w = horizon_weights(steps, step_s, decay_s, &pred.device());
-                    weighted_smooth_l1(pred.clone(), target.clone(), w)
-                }
-                None => raster_loss(pred.clone(), target.clone()),
-            };
+            let mut loss = pose_loss(pred.clone(), target.clone(), decay);
             if let Some((weight, step_s)) = rates {
                 let (p, t) = (with_cos_sin(pred.clone()), with_cos_sin(target.clone()));
                 loss = loss + rate_loss(p, t, step_s) * weight;

@@ -91,7 +91,7 @@ pub(crate) fn visited_states(
         }
         let paced = match &arc {
             Some(arc) if k > t && arc[k] - arc[t] > d.overshoot_m => {
-                paced_recovery_target(scenario, k, t, &step.ego, future, d.recovery_steps).ok()
+                paced_recovery_target(scenario, arc, k, t, &step.ego, future, d.recovery_steps).ok()
             }
             _ => None,
         };
