@@ -143,7 +143,7 @@ mod tests {
         let c =
             Tensor::<3>::from_data(TensorData::new([accel, turn].repeat(k), [1, k, 2]), &device);
         let v = Tensor::<2>::from_data(TensorData::new(vec![v0], [1, 1]), &device);
-        with_cos_sin(integrate(c, v, step_s))
+        with_cos_sin(integrate(c, v, step_s, crate::kinematic::Steering::YawRate))
     }
 
     fn values(t: Tensor<3>) -> Vec<f32> {

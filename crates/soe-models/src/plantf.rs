@@ -184,6 +184,8 @@ pub struct PlanTf {
     /// Seconds per step when the mode head emits controls for the kinematic decoder; `None`
     /// when it emits poses.
     pub(crate) kinematic_step_s: Option<f64>,
+    /// Whether the second kinematic control is a curvature ([`Decoder::Curvature`]).
+    pub(crate) curvature_steering: bool,
 }
 
 impl PlanTfConfig {
@@ -220,6 +222,7 @@ impl PlanTfConfig {
             modes: self.modes,
             steps: self.future_steps,
             kinematic_step_s: self.decoder.kinematic_step(),
+            curvature_steering: matches!(self.decoder, Decoder::Curvature { .. }),
         }
     }
 }
@@ -253,8 +256,13 @@ impl PlanTf {
         };
         let speed = speed.repeat_dim(1, k).reshape([b * k, 1]);
         let controls = out.reshape([b * k, steps, 2]);
-        kinematic::with_cos_sin(kinematic::integrate(controls, speed, step_s))
-            .reshape([b, k, steps, 4])
+        kinematic::with_cos_sin(kinematic::integrate(
+            controls,
+            speed,
+            step_s,
+            kinematic::Steering::from_curvature_flag(self.curvature_steering),
+        ))
+        .reshape([b, k, steps, 4])
     }
 
     /// One forward pass.

@@ -320,6 +320,8 @@ pub struct PlanTfInference {
     steps: usize,
     /// Seconds per step of the kinematic decoder (`PlanTf::kinematic_step_s`).
     kinematic_step_s: Option<f64>,
+    /// `PlanTf::curvature_steering`.
+    curvature_steering: bool,
 }
 
 impl PlanTf {
@@ -382,6 +384,7 @@ impl PlanTf {
             modes: self.modes,
             steps: self.steps,
             kinematic_step_s: self.kinematic_step_s,
+            curvature_steering: self.curvature_steering,
         })
     }
 }
@@ -571,7 +574,12 @@ impl PlanTfInference {
             .0;
         let traj = self.loc_head.apply(&modes[best * d..(best + 1) * d], 1);
         if let Some(step_s) = self.kinematic_step_s {
-            let poses = crate::kinematic::integrate_row(&traj, f.ego_state[3], step_s);
+            let poses = crate::kinematic::integrate_row(
+                &traj,
+                f.ego_state[3],
+                step_s,
+                crate::kinematic::Steering::from_curvature_flag(self.curvature_steering),
+            );
             for (o, [x, y, h]) in out.chunks_exact_mut(4).zip(poses) {
                 o.copy_from_slice(&[x, y, h.cos(), h.sin()]);
             }

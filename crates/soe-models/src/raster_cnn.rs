@@ -163,6 +163,8 @@ pub struct RasterCnn {
     /// Seconds per output step when the head emits controls for the kinematic decoder;
     /// `None` when it emits poses.
     kinematic_step_s: Option<f64>,
+    /// Whether the second kinematic control is a curvature ([`Decoder::Curvature`]).
+    curvature_steering: bool,
 }
 
 /// Ego scalars fed to the head: speed, acceleration.
@@ -191,6 +193,7 @@ impl RasterCnnConfig {
                 .init(device),
             future_steps: self.future_steps,
             kinematic_step_s: self.decoder.kinematic_step(),
+            curvature_steering: matches!(self.decoder, Decoder::Curvature { .. }),
         }
     }
 }
@@ -272,7 +275,12 @@ impl RasterCnn {
         let out = self.fc2.forward(h);
         if let Some(step_s) = self.kinematic_step_s {
             let controls = out.reshape([batch, self.future_steps, 2]);
-            return kinematic::integrate(controls, speed, step_s);
+            return kinematic::integrate(
+                controls,
+                speed,
+                step_s,
+                kinematic::Steering::from_curvature_flag(self.curvature_steering),
+            );
         }
         out.reshape([batch, self.future_steps, 3])
     }

@@ -69,7 +69,7 @@ fn inference_matches_forward_on_real_scenes() {
     let dev = soe_models::cpu_device();
     dev.seed(31);
     // The default profile's sizes, then the library default (wider, more modes, more rows),
-    // then the kinematic decoder.
+    // then the kinematic decoders.
     let cases = [
         (PlanTfConfig { dim: 48, modes: 4, ..Default::default() }, 12, 24),
         (PlanTfConfig::default(), 32, 64),
@@ -78,6 +78,16 @@ fn inference_matches_forward_on_real_scenes() {
                 dim: 48,
                 modes: 4,
                 decoder: Decoder::Kinematic { step_s: 0.1 },
+                ..Default::default()
+            },
+            12,
+            24,
+        ),
+        (
+            PlanTfConfig {
+                dim: 48,
+                modes: 4,
+                decoder: Decoder::Curvature { step_s: 0.1 },
                 ..Default::default()
             },
             12,

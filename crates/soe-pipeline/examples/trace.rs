@@ -2,7 +2,7 @@
 //! where a failure starts: every 0.5 s the ego's speed and acceleration against the log's
 //! speed, the nearest agent ahead in the ego's corridor (gap from the rear axle to its rear,
 //! its speed), and how far the plan reaches in 1, 2 and 5 s with its heading change over 1 s
-//! against the log's (docs/models.md, 4j).
+//! against the log's, and the ego's lateral offset from the log's path (docs/models.md, 4j).
 //! `cargo run --release -p soe-pipeline --example trace -- CHECKPOINT_DIR SCENARIOS`
 //! (SCENARIOS: a scenario .ron file or a folder of them).
 use soe_eval::{EvalConfig, ScenarioSet, evaluate, load_scenarios};
@@ -41,6 +41,17 @@ fn log_turn_1s(s: &Scenario, k: usize) -> Option<f64> {
     Some(angle_diff(b.pose.heading, a.pose.heading))
 }
 
+/// Signed lateral offset of the ego from the log's path (left positive), in the frame of the
+/// nearest logged pose: how far a drive has drifted from the expert's line.
+fn lateral_offset(s: &Scenario, step: &SimStep) -> Option<f64> {
+    let ego = step.ego.pose.point();
+    let nearest = s
+        .ego
+        .iter()
+        .min_by(|a, b| a.pose.point().distance(ego).total_cmp(&b.pose.point().distance(ego)))?;
+    Some(nearest.pose.inverse_transform_point(ego).y)
+}
+
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let [ckpt, scenarios] = args.as_slice() else {
@@ -60,18 +71,19 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let score = run.scores.iter().find(|x| x.scenario_id == log.scenario_id);
         println!("{} CLS {}", log.scenario_id, f(score.map(|x| 100.0 * x.score)));
         println!(
-            "     t     v    ax  log v |  lead gap  speed | plan 1 s   2 s   5 s  turn 1 s  log"
+            "     t     v    ax  log v   lat |  lead gap  speed | plan 1 s   2 s   5 s  turn 1 s  log"
         );
         for step in log.steps.iter().step_by(5) {
             let k = s.log_index(step.iteration);
             let at = |t| plan_at(step, t);
             let (gap, speed) = lead(step).unzip();
             println!(
-                "  {:4.1} {:5.2} {:5.2} {} |     {}  {} |    {} {} {}    {}  {}",
+                "  {:4.1} {:5.2} {:5.2} {} {} |     {}  {} |    {} {} {}    {}  {}",
                 step.iteration as f64 * 0.1,
                 step.ego.vx,
                 step.ego.ax,
                 f(s.ego.get(k).map(|e| e.vx)),
+                h(lateral_offset(s, step)).replace('+', " "),
                 f(gap),
                 f(speed),
                 f(at(1.0).map(|p| p.0)),
