@@ -68,31 +68,16 @@ fn vector_cfg(p: &PlanTfConfig, max_agents: usize, max_polylines: usize) -> Vect
 fn inference_matches_forward_on_real_scenes() {
     let dev = soe_models::cpu_device();
     dev.seed(31);
-    // The default profile's sizes, then the library default (wider, more modes, more rows),
-    // then the kinematic decoders.
+    // The default profile's sizes with regressed poses and four modes, the library default
+    // (wider, more modes, more rows), then the two kinematic decoders, the curvature one with
+    // the default profile's one mode.
+    let small =
+        |decoder, modes| (PlanTfConfig { dim: 48, modes, decoder, ..Default::default() }, 12, 24);
     let cases = [
-        (PlanTfConfig { dim: 48, modes: 4, ..Default::default() }, 12, 24),
+        small(Decoder::Poses, 4),
         (PlanTfConfig::default(), 32, 64),
-        (
-            PlanTfConfig {
-                dim: 48,
-                modes: 4,
-                decoder: Decoder::Kinematic { step_s: 0.1 },
-                ..Default::default()
-            },
-            12,
-            24,
-        ),
-        (
-            PlanTfConfig {
-                dim: 48,
-                modes: 4,
-                decoder: Decoder::Curvature { step_s: 0.1 },
-                ..Default::default()
-            },
-            12,
-            24,
-        ),
+        small(Decoder::Kinematic { step_s: 0.1 }, 4),
+        small(Decoder::Curvature { step_s: 0.1 }, 1),
     ];
     for (cfg, agents, polylines) in cases {
         let feats = scenes(&vector_cfg(&cfg, agents, polylines));
