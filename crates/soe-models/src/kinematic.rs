@@ -87,9 +87,10 @@ impl Decoder {
     }
 }
 
-/// Integrates `controls [B, K, 2]` (acceleration, yaw rate, in head units) from the speeds
-/// `v0 [B, 1]` (m/s) into poses `[B, K, 3]` (x, y, heading) at the end of each step: speed and
-/// heading change linearly within a step and the step's displacement uses their midpoints.
+/// Integrates `controls [B, K, 2]` (acceleration, then yaw rate or curvature as `steering`
+/// says, in head units) from the speeds `v0 [B, 1]` (m/s) into poses `[B, K, 3]` (x, y,
+/// heading) at the end of each step: speed and heading change linearly within a step and the
+/// step's displacement uses their midpoints.
 /// The speed at the end of each step, `v0` plus the summed accelerations, is clamped at zero,
 /// so a plan does not reverse (beyond the first half step of an ego already rolling backwards,
 /// which the simulator's bicycle allows); braking past zero and then accelerating first
