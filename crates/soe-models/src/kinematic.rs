@@ -72,15 +72,6 @@ impl Decoder {
         }
     }
 
-    /// The kinematic decoder's step and steering control; `None` for the pose head.
-    pub fn kinematic(self) -> Option<(f64, Steering)> {
-        match self {
-            Self::Poses => None,
-            Self::Kinematic { step_s } => Some((step_s, Steering::YawRate)),
-            Self::Curvature { step_s } => Some((step_s, Steering::Curvature)),
-        }
-    }
-
     /// Whether this is the default (so that configurations without it serialise unchanged).
     pub fn is_poses(&self) -> bool {
         matches!(self, Self::Poses)
