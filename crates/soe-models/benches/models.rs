@@ -73,7 +73,7 @@ fn bench(c: &mut Criterion) {
                     format!("{}_train_step_batch_{}", kind.name(), items.len()),
                     |b| {
                         b.iter(|| {
-                            let Batch::Raster { raster, ego, target } = make_batch(
+                            let Batch::Raster { raster, ego, ego_shown, target } = make_batch(
                                 &data,
                                 &items,
                                 cfg.feature_kind(),
@@ -85,7 +85,8 @@ fn bench(c: &mut Criterion) {
                             ) else {
                                 unreachable!()
                             };
-                            let loss = raster_loss(model.forward(raster, ego), target);
+                            let loss =
+                                raster_loss(model.forward_shown(raster, ego, ego_shown), target);
                             let grads = GradientsParams::from_grads(loss.backward(), &model);
                             model = optim.step(1e-4, model.clone(), grads);
                         })

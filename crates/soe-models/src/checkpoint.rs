@@ -103,13 +103,6 @@ pub fn check_model_config(cfg: &TrainConfig, path: &Path) -> Result<(), ModelErr
                 ),
             ));
         }
-        if r.ego_dropout > 0.0 {
-            return Err(bad(
-                "config.raster_cnn.decoder",
-                "the kinematic decoder integrates from the ego's speed, which ego_dropout hides"
-                    .into(),
-            ));
-        }
     }
     let p = &cfg.plantf;
     dim("config.plantf.dim", p.dim, MAX_MODEL_DIM)?;
@@ -208,7 +201,11 @@ mod tests {
         cfg.raster_cnn.decoder = Decoder::Kinematic { step_s: 0.5 };
         cfg.plantf.decoder = Decoder::Kinematic { step_s: 0.1 };
         assert!(check_model_config(&cfg, path).is_ok());
+        // The decoder integrates from the true speed, which state dropout hides from the head
+        // only.
         cfg.raster_cnn.ego_dropout = 0.5;
+        assert!(check_model_config(&cfg, path).is_ok());
+        cfg.raster_cnn.ego_dropout = 1.5;
         let e = check_model_config(&cfg, path).map(|_| ()).unwrap_err().to_string();
         assert!(e.contains("ego_dropout"), "{e}");
     }

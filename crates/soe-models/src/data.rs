@@ -206,8 +206,12 @@ pub enum Batch {
     Raster {
         /// `[B, C, H, W]`.
         raster: Tensor<4>,
-        /// `[B, 2]`.
+        /// `[B, 2]`: the ego's speed and acceleration.
         ego: Tensor<2>,
+        /// `[B, 2]`: 1 where the head sees `ego`, 0 where state dropout hides it; `None`
+        /// when nothing is hidden. The kinematic decoder integrates from the true speed
+        /// either way, as PlanTf's does.
+        ego_shown: Option<Tensor<2>>,
         /// `[B, steps, 3]`.
         target: Tensor<3>,
     },
@@ -284,18 +288,16 @@ pub fn make_batch(
             match kind {
                 FeatureKind::Raster(cfg, stride, dropout) => {
                     let r = build_raster_for(&scene, &recorded_ego, cfg).ok();
-                    // Hidden ego state reads as zeros, so the head learns a plan from the scene.
-                    let ego = if augment && dropout > 0.0 && rng.unit() < dropout {
-                        [0.0, 0.0]
-                    } else {
-                        [now.vx as f32, now.ax as f32]
-                    };
+                    // Hidden ego state reads as zeros to the head, so it learns a plan from
+                    // the scene; the decoder still integrates from the true speed.
+                    let hidden = augment && dropout > 0.0 && rng.unit() < dropout;
+                    let ego = [now.vx as f32, now.ax as f32];
                     let t: Vec<f32> = (0..horizon / stride.max(1))
                         .flat_map(|j| {
                             full[3 * ((j + 1) * stride - 1)..3 * ((j + 1) * stride)].to_vec()
                         })
                         .collect();
-                    (r, None, ego, t, Vec::new(), Vec::new(), Vec::new())
+                    (r, None, ego, t, vec![hidden], Vec::new(), Vec::new())
                 }
                 FeatureKind::Vector(cfg, steps, dropout) => {
                     let v = build_vector_for(&scene, &recorded_ego, cfg).ok();
@@ -327,9 +329,17 @@ pub fn make_batch(
             let (raster, ego) = raster_batch(&items, device);
             let steps = horizon / stride.max(1);
             let target = built.iter().flat_map(|x| x.3.iter().copied()).collect::<Vec<f32>>();
+            let ego_shown = built.iter().any(|x| x.4.contains(&true)).then(|| {
+                let shown: Vec<f32> = built
+                    .iter()
+                    .flat_map(|x| if x.4.contains(&true) { [0.0; 2] } else { [1.0; 2] })
+                    .collect();
+                Tensor::from_data(TensorData::new(shown, [b, 2]), device)
+            });
             Batch::Raster {
                 raster,
                 ego,
+                ego_shown,
                 target: Tensor::from_data(TensorData::new(target, [b, steps, 3]), device),
             }
         }
@@ -452,6 +462,32 @@ mod tests {
         assert_eq!(runs, m - p);
         let text = serde_json::to_string(&base).unwrap();
         assert!(!text.contains("brake"), "{text}");
+    }
+
+    #[test]
+    fn raster_state_dropout_masks_the_head_and_keeps_the_true_ego() {
+        let data = LogData::new(vec![builder::straight_road_scenario()], &SampleConfig::default());
+        let raster = soe_features::RasterConfig::default();
+        let dev = crate::cpu_device();
+        let items: Vec<usize> = (0..4.min(data.len())).collect();
+        let batch = |dropout: f64, augment: bool| {
+            let kind = FeatureKind::Raster(&raster, 5, dropout);
+            let cfg = SampleConfig { perturb_probability: 0.0, ..SampleConfig::default() };
+            match make_batch(&data, &items, kind, &cfg, 0, 1, augment, &dev) {
+                Batch::Raster { ego, ego_shown, .. } => (
+                    ego.into_data().try_into_vec::<f32>().unwrap(),
+                    ego_shown.map(|m| m.into_data().try_into_vec::<f32>().unwrap()),
+                ),
+                Batch::PlanTf { .. } => panic!("a raster batch"),
+            }
+        };
+        let (ego, shown) = batch(0.0, true);
+        assert!(shown.is_none());
+        assert!(ego.iter().step_by(2).all(|&v| v > 1.0), "the expert drives: {ego:?}");
+        let (hidden_ego, hidden) = batch(1.0, true);
+        assert_eq!(hidden_ego, ego, "the decoder's speed stays the true one");
+        assert_eq!(hidden, Some(vec![0.0; 2 * items.len()]));
+        assert!(batch(1.0, false).1.is_none(), "nothing is hidden outside training");
     }
 
     /// The raster target (every 0.5 s) of item `item`.

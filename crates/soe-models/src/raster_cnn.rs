@@ -33,7 +33,9 @@ pub struct RasterCnnConfig {
     pub pool_side: usize,
     /// Probability of hiding the ego speed and acceleration (as zeros) from the head in
     /// training, PlanTF's state dropout for the raster: a model that always sees its speed
-    /// learns to keep it (standing still behind a queue that moves off).
+    /// and acceleration learns to keep them (standing still behind a queue that moves off,
+    /// braking too little for a stopped lead). A kinematic decoder still integrates from the
+    /// true speed, as PlanTf's does.
     #[serde(default)]
     pub ego_dropout: f64,
     /// How the head's outputs become poses (`poses`, nuPlan's, unless set).
@@ -201,14 +203,26 @@ impl RasterCnnConfig {
 impl RasterCnn {
     /// `raster [B, C, H, W]`, `ego [B, 2]` -> poses `[B, steps, 3]` (x, y, heading).
     pub fn forward(&self, raster: Tensor<4>, ego: Tensor<2>) -> Tensor<3> {
-        self.forward_impl(raster, ego, false)
+        self.forward_impl(raster, ego, None, false)
+    }
+
+    /// `forward` in training, where state dropout hides the ego from the head in the rows
+    /// whose `ego_shown [B, 2]` is 0 (`Batch::Raster`); the kinematic decoder still
+    /// integrates from `ego`'s speed.
+    pub fn forward_shown(
+        &self,
+        raster: Tensor<4>,
+        ego: Tensor<2>,
+        ego_shown: Option<Tensor<2>>,
+    ) -> Tensor<3> {
+        self.forward_impl(raster, ego, ego_shown, false)
     }
 
     /// `forward` through Burn's `Conv2d` and `GroupNorm` modules only (the formulation before
     /// `raster_conv`), kept so that tests can check that both compute the same function.
     #[doc(hidden)]
     pub fn forward_reference(&self, raster: Tensor<4>, ego: Tensor<2>) -> Tensor<3> {
-        self.forward_impl(raster, ego, true)
+        self.forward_impl(raster, ego, None, true)
     }
 
     /// Inference: `forward`'s function with the convolutional trunk run on plain buffers
@@ -254,24 +268,34 @@ impl RasterCnn {
         };
         let feats = trunk.run(&data, batch, h, w);
         let shape = [batch, trunk.out_features()];
-        self.head(Tensor::from_data(TensorData::new(feats, shape), &device), ego)
+        self.head(Tensor::from_data(TensorData::new(feats, shape), &device), ego, None)
     }
 
-    fn forward_impl(&self, raster: Tensor<4>, ego: Tensor<2>, reference: bool) -> Tensor<3> {
+    fn forward_impl(
+        &self,
+        raster: Tensor<4>,
+        ego: Tensor<2>,
+        ego_shown: Option<Tensor<2>>,
+        reference: bool,
+    ) -> Tensor<3> {
         let mut x = relu(self.stem.forward(raster, reference));
         for b in &self.blocks {
             x = b.forward(x, reference);
         }
         let [batch, c, _, _] = x.dims();
         let side = self.pool.output_size[0];
-        self.head(self.pool.forward(x).reshape([batch, c * side * side]), ego)
+        self.head(self.pool.forward(x).reshape([batch, c * side * side]), ego, ego_shown)
     }
 
     /// Pooled features `[B, C * side^2]` and ego `[B, 2]` -> poses.
-    fn head(&self, x: Tensor<2>, ego: Tensor<2>) -> Tensor<3> {
+    fn head(&self, x: Tensor<2>, ego: Tensor<2>, ego_shown: Option<Tensor<2>>) -> Tensor<3> {
         let [batch, _] = x.dims();
         let speed = ego.clone().narrow(1, 0, 1);
-        let h = relu(self.fc1.forward(Tensor::cat(vec![x, ego], 1)));
+        let seen = match ego_shown {
+            Some(shown) => ego * shown,
+            None => ego,
+        };
+        let h = relu(self.fc1.forward(Tensor::cat(vec![x, seen], 1)));
         let out = self.fc2.forward(h);
         if let Some(step_s) = self.kinematic_step_s {
             let controls = out.reshape([batch, self.future_steps, 2]);

@@ -50,8 +50,8 @@ fn loss_of_raster(
     decay: Option<(f64, f64)>,
 ) -> (Tensor<1>, Tensor<3>, Tensor<3>) {
     match b {
-        Batch::Raster { raster, ego, target } => {
-            let pred = model.forward(raster, ego);
+        Batch::Raster { raster, ego, ego_shown, target } => {
+            let pred = model.forward_shown(raster, ego, ego_shown);
             let mut loss = pose_loss(pred.clone(), target.clone(), decay);
             if let Some((weight, step_s)) = rates {
                 let (p, t) = (with_cos_sin(pred.clone()), with_cos_sin(target.clone()));

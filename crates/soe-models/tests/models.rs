@@ -65,6 +65,43 @@ fn raster_cnn_shapes_and_overfit() {
     assert!(last < 0.5 * first, "loss {first} -> {last}");
 }
 
+/// State dropout hides the ego from the head only: a kinematic RasterCnn whose ego is hidden
+/// ignores its acceleration but still integrates its plan from its true speed.
+#[test]
+fn raster_state_dropout_hides_the_ego_from_the_head_not_from_the_decoder() {
+    let device = soe_models::cpu_device();
+    let s = builder::straight_road_scenario();
+    let map = MapIndex::new(&s.map);
+    let obs = LogObservations::new(&s);
+    let rcfg = RasterConfig::default();
+    let r = build_raster(&obs.scene(&s, &map, 30, 20), &rcfg).unwrap();
+    let cfg = RasterCnnConfig {
+        in_channels: rcfg.channels(),
+        widths: [8, 8, 8, 8],
+        head_hidden: 16,
+        future_steps: 16,
+        pool_side: 1,
+        ego_dropout: 0.75,
+        decoder: soe_models::kinematic::Decoder::Kinematic { step_s: 0.5 },
+    };
+    let model = cfg.init(&device);
+    let run = |ego: [f32; 2], shown: Option<f32>| {
+        let (x, e) = raster_batch(&[(&r, ego)], &device);
+        let shown = shown.map(|v| {
+            Tensor::<2>::from_data(burn::tensor::TensorData::new(vec![v; 2], [1, 2]), &device)
+        });
+        model.forward_shown(x, e, shown).into_data().try_into_vec::<f32>().unwrap()
+    };
+    let seen = run([8.0, -1.5], None);
+    assert_eq!(run([8.0, -1.5], Some(1.0)), seen);
+    let hidden = run([8.0, -1.5], Some(0.0));
+    assert_ne!(hidden, seen);
+    assert_eq!(run([8.0, 2.0], Some(0.0)), hidden, "a hidden acceleration changes the plan");
+    // Integrated from 8 m/s, not from the zeros the head sees.
+    assert_ne!(run([0.0, 0.0], None), hidden);
+    assert!(hidden[0] > 2.0, "first pose x {} after 0.5 s at about 8 m/s", hidden[0]);
+}
+
 #[test]
 fn plantf_shapes_and_overfit() {
     let device = soe_models::cpu_device().autodiff();
