@@ -16,14 +16,7 @@ pub struct Path {
     pub heading: Vec<f64>,
     /// `(start arc length, segment)` of each stretch, ascending.
     pub segs: Vec<(f64, SegIdx)>,
-    /// A bounding circle (centre, radius) of every `BLOCK` consecutive segments, so that
-    /// `project` skips the blocks that cannot hold a closer point (the world's hottest query:
-    /// every driver projects every body near it, every step).
-    blocks: Vec<(Point, f64)>,
 }
-
-/// Segments per bounding circle of [`Path::project`].
-const BLOCK: usize = 16;
 
 /// A projection on a path: arc length and signed lateral offset (positive = left).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -55,15 +48,7 @@ impl Path {
         for i in 1..n {
             heading[i] = heading[i - 1] + angle_diff(heading[i], heading[i - 1]);
         }
-        let blocks = (0..n.saturating_sub(1))
-            .step_by(BLOCK)
-            .map(|i0| {
-                let block = &pts[i0..(i0 + BLOCK + 1).min(n)];
-                let c = block.iter().fold(Point::ZERO, |a, &p| a + p) / block.len() as f64;
-                (c, block.iter().map(|p| p.distance(c)).fold(0.0, f64::max))
-            })
-            .collect();
-        Self { pts, cum, heading, segs, blocks }
+        Self { pts, cum, heading, segs }
     }
 
     /// The centrelines of `route` joined, shifted `lateral` metres to the left (cyclists ride
@@ -150,19 +135,7 @@ impl Path {
         let i0 = self.cum.partition_point(|&c| c < s_lo).saturating_sub(1).min(n - 2);
         let i1 = self.cum.partition_point(|&c| c <= s_hi).clamp(i0 + 1, n - 1);
         let mut best = (f64::INFINITY, 0.0, 0.0);
-        let mut i = i0;
-        while i < i1 {
-            // A block whose circle lies farther than the best distance holds no segment that
-            // is strictly closer, so skipping it keeps the first closest segment of the full
-            // scan (the margin covers the rounding of the bound).
-            if i % BLOCK == 0
-                && best.0.is_finite()
-                && let Some(&(c, r)) = self.blocks.get(i / BLOCK)
-                && p.distance(c) - r > best.0.sqrt() + 1e-6
-            {
-                i += BLOCK;
-                continue;
-            }
+        for i in i0..i1 {
             let (a, b) = (self.pts[i], self.pts[i + 1]);
             let (q, t) = closest_on_segment(p, a, b);
             let d2 = q.distance_squared(p);
@@ -170,7 +143,6 @@ impl Path {
                 let side = (b - a).perp_dot(p - q).signum();
                 best = (d2, self.cum[i] + t * (self.cum[i + 1] - self.cum[i]), side);
             }
-            i += 1;
         }
         let mut lat = best.0.sqrt() * best.2;
         // Beyond the ends, measure along the extended tangent.
@@ -293,50 +265,6 @@ mod tests {
         assert!((pr.s - 12.0).abs() < 1e-9, "{pr:?}");
         let beyond = p.project(Point::new(25.0, 1.0), 0.0, 30.0);
         assert!((beyond.s - 25.0).abs() < 1e-9 && (beyond.lat - 1.0).abs() < 1e-9);
-    }
-
-    /// `project`'s scan before it skipped blocks: every segment of the window in order.
-    fn project_every_segment(path: &Path, p: Point, s_lo: f64, s_hi: f64) -> (f64, f64) {
-        let n = path.pts.len();
-        let i0 = path.cum.partition_point(|&c| c < s_lo).saturating_sub(1).min(n - 2);
-        let i1 = path.cum.partition_point(|&c| c <= s_hi).clamp(i0 + 1, n - 1);
-        let mut best = (f64::INFINITY, 0.0);
-        for i in i0..i1 {
-            let (q, t) = closest_on_segment(p, path.pts[i], path.pts[i + 1]);
-            let d2 = q.distance_squared(p);
-            if d2 < best.0 {
-                best = (d2, path.cum[i] + t * (path.cum[i + 1] - path.cum[i]));
-            }
-        }
-        best
-    }
-
-    proptest::proptest! {
-        /// Skipping the blocks that cannot be closer finds the very segment and arc length of
-        /// the full scan, on paths that wind back on themselves.
-        #[test]
-        fn block_skipping_projects_as_the_full_scan(
-            turns in proptest::collection::vec(-0.6f64..0.6, 2..200),
-            step in 0.3f64..4.0,
-            (px, py) in (-150.0f64..150.0, -150.0f64..150.0),
-            (lo, span) in (-10.0f64..400.0, 0.0f64..300.0),
-        ) {
-            let mut pts = vec![Point::ZERO];
-            let mut h: f64 = 0.0;
-            for t in &turns {
-                h += t;
-                let last = pts[pts.len() - 1];
-                pts.push(last + Point::new(h.cos(), h.sin()) * step);
-            }
-            let path = Path::new(pts, vec![(0.0, 0)]);
-            let p = Point::new(px, py);
-            let (d2, s) = project_every_segment(&path, p, lo, lo + span);
-            let got = path.project(p, lo, lo + span);
-            if s > 0.0 && s < path.length() {
-                proptest::prop_assert_eq!(got.s, s);
-                proptest::prop_assert_eq!(got.lat.abs(), d2.sqrt());
-            }
-        }
     }
 
     #[test]
