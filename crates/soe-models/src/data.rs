@@ -200,6 +200,9 @@ pub fn mix(a: u64, b: u64) -> u64 {
 }
 
 /// A training or validation batch of either model.
+// One batch lives per training step, moved once into the loss, so the variants' size
+// difference (four tensor handles against PlanTf's boxed input) costs nothing.
+#[allow(clippy::large_enum_variant)]
 #[derive(Debug, Clone)]
 pub enum Batch {
     /// RasterCnn inputs and `[B, steps, 3]` targets.
