@@ -33,9 +33,8 @@ pub struct RasterCnnConfig {
     pub pool_side: usize,
     /// Probability of hiding the ego speed and acceleration (as zeros) from the head in
     /// training, PlanTF's state dropout for the raster: a model that always sees its speed
-    /// and acceleration learns to keep them (standing still behind a queue that moves off,
-    /// braking too little for a stopped lead). A kinematic decoder still integrates from the
-    /// true speed, as PlanTf's does.
+    /// learns to keep it (standing still behind a queue that moves off). A kinematic decoder
+    /// still integrates from the true speed, as PlanTf's does.
     #[serde(default)]
     pub ego_dropout: f64,
     /// How the head's outputs become poses (`poses`, nuPlan's, unless set).
