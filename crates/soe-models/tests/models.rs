@@ -77,12 +77,11 @@ fn raster_state_dropout_hides_the_ego_from_the_head_not_from_the_decoder() {
     let r = build_raster(&obs.scene(&s, &map, 30, 20), &rcfg).unwrap();
     let cfg = RasterCnnConfig {
         in_channels: rcfg.channels(),
-        widths: [8, 8, 8, 8],
+        widths: [8; 4],
         head_hidden: 16,
-        future_steps: 16,
-        pool_side: 1,
         ego_dropout: 0.75,
         decoder: soe_models::kinematic::Decoder::Kinematic { step_s: 0.5 },
+        ..RasterCnnConfig::default()
     };
     let model = cfg.init(&device);
     let run = |ego: [f32; 2], shown: Option<f32>| {
